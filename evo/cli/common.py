@@ -1,0 +1,94 @@
+"""Options shared by several commands: scenario specs, arm geometry, configs, output."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+from evo.arm.geometry import DEFAULT_GEOMETRY, ArmGeometry
+from evo.errors import ConfigError, EvoError, ScenarioError
+from evo.estimator.config import EstimatorConfig, load_config
+from evo.fitness.scenario import REGIMES, NoiseSpec, ScenarioSpec
+
+
+def add_geometry_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("arm")
+    g.add_argument("--side", choices=("left", "right"), default="left", help="which arm (default: left)")
+    g.add_argument("--upper-arm", type=float, default=DEFAULT_GEOMETRY.upper_arm, metavar="M",
+                   help=f"shoulder to elbow in metres (default: {DEFAULT_GEOMETRY.upper_arm})")
+    g.add_argument("--forearm", type=float, default=DEFAULT_GEOMETRY.forearm, metavar="M",
+                   help=f"elbow to wrist in metres (default: {DEFAULT_GEOMETRY.forearm})")
+
+
+def geometry_from_args(args: argparse.Namespace) -> ArmGeometry:
+    try:
+        geom = DEFAULT_GEOMETRY.scaled(args.upper_arm, args.forearm)
+        from dataclasses import replace
+        return replace(geom, side=args.side)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+
+
+def add_scenario_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("scenario")
+    g.add_argument("--seed", type=int, default=0, help="the scenario's seed (default: 0)")
+    g.add_argument("--regime", default="all", choices=tuple(REGIMES),
+                   help="movement-time range: fast 0.25-0.5 s, medium 0.5-1 s, slow 1-2 s, all 0.25-2 s (default: all)")
+    g.add_argument("--movement-time", type=float, default=None, metavar="T",
+                   help="a fixed movement time in seconds instead of a regime")
+    g.add_argument("--duration", type=float, default=60.0, metavar="S", help="seconds of motion (default: 60)")
+    g.add_argument("--dt", type=float, default=0.03, metavar="S", help="frame interval in seconds (default: 0.03)")
+    g.add_argument("--jitter", type=float, default=0.0, metavar="F",
+                   help="frame times move by up to ±F·dt, 0 <= F < 0.5 (default: 0)")
+    n = p.add_argument_group("noise")
+    n.add_argument("--no-quantise", action="store_true", help="give the estimator exact readings, not 8-bit counts")
+    n.add_argument("--idle-noise", type=float, default=0.0, metavar="COUNTS",
+                   help="std of per-sample noise in counts (thesis: about 1; default: 0)")
+    n.add_argument("--zero-offset", type=float, default=0.0, metavar="COUNTS",
+                   help="each unit's zero offset, uniform in ±COUNTS per axis (default: 0)")
+    n.add_argument("--mount-shift", type=float, default=0.0, metavar="M", help="std of mount position errors (default: 0)")
+    n.add_argument("--mount-tilt", type=float, default=0.0, metavar="RAD", help="std of mount orientation errors (default: 0)")
+
+
+def spec_from_args(args: argparse.Namespace) -> ScenarioSpec:
+    noise = NoiseSpec(quantise=not args.no_quantise, idle_noise=args.idle_noise, zero_offset=args.zero_offset,
+                      mount_shift=args.mount_shift, mount_tilt=args.mount_tilt)
+    return ScenarioSpec(seed=args.seed, regime=args.regime, movement_time=args.movement_time,
+                        duration=args.duration, dt=args.dt, jitter=args.jitter, noise=noise,
+                        geometry=geometry_from_args(args))
+
+
+def read_config(path: str) -> EstimatorConfig:
+    return load_config(Path(path))
+
+
+def write_table(df: pd.DataFrame, path: Path) -> None:
+    """Write a table as .csv, .parquet or .md (atomically)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    if path.suffix == ".csv":
+        df.to_csv(tmp)
+    elif path.suffix == ".parquet":
+        df.to_parquet(tmp)
+    elif path.suffix == ".md":
+        tmp.write_text(df.to_markdown() + "\n")
+    else:
+        raise EvoError(f"{path}: tables are written as .csv, .parquet or .md")
+    tmp.replace(path)
+
+
+def check_output(path: str | None, suffixes: tuple[str, ...]) -> Path | None:
+    if path is None:
+        return None
+    p = Path(path)
+    if p.suffix not in suffixes:
+        raise EvoError(f"{p}: the output file must end in {' or '.join(suffixes)}")
+    if not p.parent.exists():
+        raise EvoError(f"{p}: folder {p.parent} does not exist")
+    return p
+
+
+__all__ = ["add_geometry_args", "geometry_from_args", "add_scenario_args", "spec_from_args",
+           "read_config", "write_table", "check_output", "ConfigError"]

@@ -1,0 +1,54 @@
+"""``evo estimate``: run the estimator over a frames file (SPEC §5)."""
+
+from __future__ import annotations
+
+import argparse
+
+import pandas as pd
+
+from evo.arm.geometry import ANGLE_NAMES
+from evo.cli.common import add_geometry_args, check_output, geometry_from_args, read_config
+from evo.estimator.estimator import BASELINES, Estimator, estimate_baseline
+from evo.fitness.frames import read_frames
+from evo.fitness.metrics import metrics_table
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "estimate", help="estimate angles from a frames file",
+        description="Run the causal estimator over the readings of a frames file (columns t and o1x..o3z, "
+                    "or counts c1x..c3z, or readings r1x..r3z) and write the estimated angles a1..a7 "
+                    "per frame. When the file holds true angles, the error metrics are printed too.",
+        epilog="Example: evo estimate slow.parquet --config runs/handset/static_smooth.toml -o est.csv",
+    )
+    p.add_argument("frames", help="frames file (.parquet or .csv), e.g. from 'evo simulate'")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--config", metavar="TOML", help="estimator configuration file")
+    src.add_argument("--baseline", choices=BASELINES, help="a baseline instead of a configuration")
+    p.add_argument("-o", "--output", required=True, metavar="FILE", help="estimated angles to write (.parquet or .csv)")
+    add_geometry_args(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = check_output(args.output, (".parquet", ".csv"))
+    frames = read_frames(args.frames)
+    geometry = geometry_from_args(args)
+    if args.config:
+        est = Estimator(read_config(args.config), geometry).run(frames.t, frames.observed)
+    else:
+        est = estimate_baseline(args.baseline, frames.t, frames.observed, geometry)
+    df = pd.DataFrame(est, columns=list(ANGLE_NAMES))
+    df.insert(0, "t", frames.t)
+    tmp = out.with_name(out.name + ".tmp")
+    if out.suffix == ".csv":
+        df.to_csv(tmp, index=False, float_format="%.17g")
+    else:
+        df.to_parquet(tmp, index=False)
+    tmp.replace(out)
+    print(f"wrote {len(df)} estimated frames to {out}")
+    if frames.angles is not None:
+        with pd.option_context("display.float_format", "{:.4f}".format):
+            print(metrics_table(frames.angles, est, geometry.nominal()).to_string())
+    return 0
+

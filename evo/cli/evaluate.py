@@ -1,0 +1,103 @@
+"""``evo evaluate``: every metric of configurations and baselines over named scenario sets
+(SPEC §6)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+from evo.cli.common import check_output, read_config, write_table
+from evo.errors import ScenarioError
+from evo.estimator.estimator import BASELINES
+from evo.fitness.fitness import Fitness, FitnessResult, Objective
+from evo.fitness.metrics import QUANTITIES, UNITS
+from evo.fitness.scenario import REGIMES
+from evo.fitness.scenarios import SETS, scenario_set
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "evaluate", help="score configurations and baselines on named scenario sets",
+        description="Simulate the named scenario set for each regime (once), run every given configuration and "
+                    "baseline on it and print all metrics: mean absolute (mae) and mean squared (mse) error of "
+                    "each angle a1..a7 (rad, wrapped), of the elbow, wrist and tip positions (m), and pooled "
+                    "over angles and positions. Both baselines are included unless --no-baselines.",
+        epilog="Example: evo evaluate --config runs/handset/thesis_initial.toml --regimes slow,fast",
+    )
+    p.add_argument("--config", action="append", default=[], metavar="TOML",
+                   help="an estimator configuration (repeat for several)")
+    p.add_argument("--baseline", action="append", default=[], choices=BASELINES,
+                   help="a baseline to score (repeat for both; default: both, with any --config)")
+    p.add_argument("--no-baselines", action="store_true", help="score only the --config files")
+    p.add_argument("--regimes", default=",".join(REGIMES), metavar="LIST",
+                   help=f"comma-separated regimes (default: {','.join(REGIMES)})")
+    p.add_argument("--scenarios", default="train", metavar="SET", help=f"scenario set: {', '.join(SETS)} (default: train)")
+    p.add_argument("--count", type=int, default=3, help="scenarios per regime and variant (default: 3)")
+    p.add_argument("--duration", type=float, default=60.0, metavar="S", help="seconds per scenario (default: 60)")
+    p.add_argument("--objective", default="positions_mae", help="the score line's objective (default: positions_mae)")
+    p.add_argument("-o", "--output", metavar="FILE", help="also write the long table (.csv, .parquet or .md)")
+    p.set_defaults(run=run)
+
+
+def _regimes(text: str) -> list[str]:
+    names = [r.strip() for r in text.split(",") if r.strip()]
+    for r in names:
+        if r not in REGIMES:
+            raise ScenarioError(f"unknown regime {r!r}; known: {', '.join(REGIMES)}")
+    if not names:
+        raise ScenarioError("--regimes needs at least one regime")
+    return names
+
+
+def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str], count: int,
+                 duration: float, objective: Objective) -> tuple[pd.DataFrame, dict[str, dict[str, FitnessResult]]]:
+    """Score each estimator (a config or a baseline name) on each regime's scenario set."""
+    rows, results = [], {}
+    for regime in regimes:
+        fitness = Fitness(scenario_set(set_name, regime, count=count, duration=duration), objective)
+        results[regime] = {}
+        for name, est in estimators.items():
+            res = fitness.baseline(est) if isinstance(est, str) else fitness.evaluate(est)
+            results[regime][name] = res
+            for q in QUANTITIES:
+                rows.append({"set": set_name, "regime": regime, "estimator": name, "quantity": q,
+                             "mae": res.breakdown[f"{q}_mae"], "mse": res.breakdown[f"{q}_mse"], "unit": UNITS[q]})
+    return pd.DataFrame(rows), results
+
+
+def run(args: argparse.Namespace) -> int:
+    out = check_output(args.output, (".csv", ".parquet", ".md"))
+    if args.scenarios not in SETS:
+        raise ScenarioError(f"unknown scenario set {args.scenarios!r}; known: {', '.join(SETS)}")
+    regimes = _regimes(args.regimes)
+    objective = Objective.parse(args.objective)
+    estimators: dict[str, object] = {}
+    for path in args.config:
+        name = Path(path).stem
+        while name in estimators:
+            name += "'"
+        estimators[name] = read_config(path)
+    baselines = args.baseline or ([] if args.no_baselines else list(BASELINES))
+    for b in dict.fromkeys(baselines):
+        estimators[b] = b
+    if not estimators:
+        raise ScenarioError("nothing to evaluate: give --config and/or --baseline")
+    table, results = evaluate_all(estimators, args.scenarios, regimes, args.count, args.duration, objective)
+    with pd.option_context("display.float_format", "{:.4f}".format, "display.width", 200,
+                           "display.max_columns", 100):
+        for regime in regimes:
+            part = table[table.regime == regime].pivot(index="quantity", columns="estimator", values=["mae", "mse"])
+            part = part.reindex(QUANTITIES).swaplevel(axis=1).sort_index(axis=1, level=0, sort_remaining=False)
+            part = part[[(e, s) for e in estimators for s in ("mae", "mse")]]
+            part.columns = [f"{e} {s}" for e, s in part.columns]
+            n = len(scenario_set(args.scenarios, regime, count=args.count, duration=args.duration))
+            print(f"\n== {args.scenarios} / {regime}: {n} scenarios of {args.duration:g} s ==")
+            print(part.to_string())
+            scores = ", ".join(f"{e} {results[regime][e].score:.4f}" for e in estimators)
+            print(f"{objective.name}: {scores}")
+    if out:
+        write_table(table.set_index(["set", "regime", "estimator", "quantity"]), out)
+        print(f"\nwrote {len(table)} rows to {out}")
+    return 0

@@ -1,0 +1,20 @@
+"""Errors that reach a user: each says which file, line, column or key is wrong.
+
+The CLI prints ``str(error)`` of an :class:`EvoError` and exits non-zero, with no traceback.
+"""
+
+
+class EvoError(Exception):
+    """Base class of every error meant for the user."""
+
+
+class ConfigError(EvoError):
+    """An estimator configuration (or search space) file or value is invalid."""
+
+
+class FramesError(EvoError):
+    """A frames file (simulated or logged readings) is malformed."""
+
+
+class ScenarioError(EvoError):
+    """A scenario spec, regime or scenario set is unknown or invalid."""

@@ -1,0 +1,313 @@
+"""Estimator configuration: weights and exponents of the error terms and the climber's
+settings (thesis: "Combining the error functions", "Error minimising approach"; SPEC §5).
+
+    e(x) = sum over terms t of  W_t · e_t(x) ** p_t,   e_t(x) = sum_n w_tn · |...|_n
+
+``W_t`` is a term's ``weight`` (0 switches it off), ``p_t`` its ``exponent`` and ``w_tn``
+its per-component ``components`` (per sensor for static and dynamic, per angle for domain,
+smooth0 and smooth1). The weight multiplies after the exponent, so that the thesis's
+"squared constraint with w = 0.05" is ``0.05 · e_t²`` (its note that the squared weight is
+about the square of the linear one only holds that way).
+
+Validation is declared once, in :data:`SCHEMA`; TOML files are read with ``tomllib`` and
+written with ``tomli_w`` atomically. Every error names the file and the key.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tempfile
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import tomli_w
+
+from evo.arm.geometry import DEFAULT_LIMITS, JointLimits
+from evo.errors import ConfigError
+
+TERMS: tuple[str, ...] = ("static", "domain", "smooth0", "smooth1", "dynamic")
+#: Number of components of each term: sensors (3) or angles (7).
+N_COMPONENTS: dict[str, int] = {"static": 3, "domain": 7, "smooth0": 7, "smooth1": 7, "dynamic": 3}
+ALIGNMENTS: tuple[str, ...] = ("current", "centred")
+FORMAT = 1
+
+MAX_WEIGHT = 1e8
+EXPONENT_RANGE = (0.25, 4.0)
+
+
+@dataclass(frozen=True)
+class TermConfig:
+    """One error term: ``weight · (sum_n components[n] · |...|_n) ** exponent``."""
+
+    weight: float
+    exponent: float
+    components: tuple[float, ...]
+
+    @property
+    def active(self) -> bool:
+        return self.weight > 0.0 and any(c > 0.0 for c in self.components)
+
+
+@dataclass(frozen=True)
+class ClimberConfig:
+    """Coordinate hill climbing (thesis: "Error minimising approach").
+
+    Attributes:
+        first_step: the first step size (2π jumps between periodic copies of a minimum).
+        halvings: how many times the step is halved (16 gives 17 step sizes).
+        passes: at most this many passes over the seven angles per step size; a level
+            ends early after a pass that improved nothing.
+        start_pose: the pose of the first frame (and of every frame when stateless).
+        stateless: start every frame from ``start_pose`` and ignore history (H3).
+    """
+
+    first_step: float = 2.0 * math.pi
+    halvings: int = 16
+    passes: int = 1
+    start_pose: tuple[float, ...] = (0.0,) * 7
+    stateless: bool = False
+
+
+def _term(weight: float, exponent: float, n: int, component: float = 1.0) -> TermConfig:
+    return TermConfig(weight=weight, exponent=exponent, components=(component,) * n)
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """The whole estimator setting. Defaults: the thesis's initial hand-set configuration,
+    ``e_s0 + e_s1 + e_dyn²`` with smoothness 0.01 and domain 1."""
+
+    static: TermConfig = field(default_factory=lambda: _term(0.0, 2.0, 3))
+    domain: TermConfig = field(default_factory=lambda: _term(1.0, 1.0, 7))
+    smooth0: TermConfig = field(default_factory=lambda: _term(0.01, 1.0, 7))
+    smooth1: TermConfig = field(default_factory=lambda: _term(0.01, 1.0, 7))
+    dynamic: TermConfig = field(default_factory=lambda: _term(1.0, 2.0, 3))
+    alignment: Literal["current", "centred"] = "current"
+    bounds: JointLimits = field(default_factory=lambda: DEFAULT_LIMITS)
+    climber: ClimberConfig = field(default_factory=ClimberConfig)
+    provenance: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self) -> None:
+        validate(to_dict(self), "<config>")
+
+    def term(self, name: str) -> TermConfig:
+        return getattr(self, name)
+
+    def with_term(self, name: str, **changes: Any) -> "EstimatorConfig":
+        return replace(self, **{name: replace(self.term(name), **changes)})
+
+    def without_provenance(self) -> "EstimatorConfig":
+        return replace(self, provenance=())
+
+
+# --- declarative validation -------------------------------------------------------------
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _check_number(lo: float, hi: float, lo_open: bool = False):
+    def check(v: Any) -> str | None:
+        if not _finite(v):
+            return f"must be a number, got {v!r}"
+        if v < lo or (lo_open and v == lo) or v > hi:
+            left = "(" if lo_open else "["
+            return f"must be in {left}{lo:g}, {hi:g}], got {v!r}"
+        return None
+    return check
+
+
+def _check_int(lo: int, hi: int):
+    def check(v: Any) -> str | None:
+        if not isinstance(v, int) or isinstance(v, bool):
+            return f"must be an integer, got {v!r}"
+        if not lo <= v <= hi:
+            return f"must be in [{lo}, {hi}], got {v!r}"
+        return None
+    return check
+
+
+def _check_list(n: int, item):
+    def check(v: Any) -> str | None:
+        if not isinstance(v, (list, tuple)):
+            return f"must be a list of {n} numbers, got {v!r}"
+        if len(v) != n:
+            return f"must have {n} values, got {len(v)}"
+        for i, x in enumerate(v):
+            msg = item(x)
+            if msg:
+                return f"[{i}] {msg}"
+        return None
+    return check
+
+
+def _check_bool(v: Any) -> str | None:
+    return None if isinstance(v, bool) else f"must be true or false, got {v!r}"
+
+
+def _check_choice(choices: tuple[str, ...]):
+    def check(v: Any) -> str | None:
+        return None if v in choices else f"must be one of {', '.join(choices)}; got {v!r}"
+    return check
+
+
+_weight = _check_number(0.0, MAX_WEIGHT)
+_angle = _check_number(-100.0, 100.0)
+
+
+def _term_schema(name: str) -> dict[str, Any]:
+    return {
+        "weight": _weight,
+        "exponent": _check_number(*EXPONENT_RANGE),
+        "components": _check_list(N_COMPONENTS[name], _weight),
+    }
+
+
+#: Section -> key -> checker. Every key is required; no other key is allowed.
+SCHEMA: dict[str, dict[str, Any]] = {
+    "static": _term_schema("static"),
+    "domain": {**_term_schema("domain"), "lower": _check_list(7, _angle), "upper": _check_list(7, _angle)},
+    "smooth0": _term_schema("smooth0"),
+    "smooth1": _term_schema("smooth1"),
+    "dynamic": {**_term_schema("dynamic"), "alignment": _check_choice(ALIGNMENTS)},
+    "climber": {
+        "first_step": _check_number(0.0, 100.0, lo_open=True),
+        "halvings": _check_int(0, 40),
+        "passes": _check_int(1, 100),
+        "start_pose": _check_list(7, _angle),
+        "stateless": _check_bool,
+    },
+}
+#: Sections that may be left out, and top-level keys beside the sections.
+OPTIONAL_SECTIONS = ("provenance",)
+TOP_KEYS = ("format",)
+
+
+def validate(data: dict[str, Any], source: str) -> None:
+    """Raise :class:`ConfigError` naming ``source`` and the key for anything off-schema."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: a config is a table of sections")
+    for key in data:
+        if key not in SCHEMA and key not in OPTIONAL_SECTIONS and key not in TOP_KEYS:
+            known = ", ".join([*SCHEMA, *OPTIONAL_SECTIONS, *TOP_KEYS])
+            raise ConfigError(f"{source}: unknown key {key!r} (known: {known})")
+    if "format" in data and data["format"] != FORMAT:
+        raise ConfigError(f"{source}: format: this evo reads format {FORMAT}, got {data['format']!r}")
+    for section, keys in SCHEMA.items():
+        if section not in data:
+            raise ConfigError(f"{source}: missing section [{section}]")
+        table = data[section]
+        if not isinstance(table, dict):
+            raise ConfigError(f"{source}: [{section}] must be a table")
+        for key in table:
+            if key not in keys:
+                raise ConfigError(f"{source}: [{section}] unknown key {key!r} (known: {', '.join(keys)})")
+        for key, check in keys.items():
+            if key not in table:
+                raise ConfigError(f"{source}: [{section}] missing key {key!r}")
+            msg = check(table[key])
+            if msg:
+                raise ConfigError(f"{source}: [{section}] {key} {msg}")
+    lower, upper = data["domain"]["lower"], data["domain"]["upper"]
+    for i, (lo, hi) in enumerate(zip(lower, upper)):
+        if not lo < hi:
+            raise ConfigError(f"{source}: [domain] lower[{i}] must be below upper[{i}], got {lo} and {hi}")
+    prov = data.get("provenance", {})
+    if not isinstance(prov, dict) or not all(isinstance(v, (str, int, float, bool)) for v in prov.values()):
+        raise ConfigError(f"{source}: [provenance] holds plain strings and numbers only")
+
+
+# --- conversion -------------------------------------------------------------------------
+
+def to_dict(config: EstimatorConfig) -> dict[str, Any]:
+    """Plain data (TOML-ready) of a config."""
+    out: dict[str, Any] = {"format": FORMAT}
+    for name in TERMS:
+        t = config.term(name)
+        out[name] = {"weight": float(t.weight), "exponent": float(t.exponent),
+                     "components": [float(c) for c in t.components]}
+    out["domain"]["lower"] = [float(v) for v in config.bounds.lower]
+    out["domain"]["upper"] = [float(v) for v in config.bounds.upper]
+    out["dynamic"]["alignment"] = config.alignment
+    c = config.climber
+    out["climber"] = {"first_step": float(c.first_step), "halvings": c.halvings, "passes": c.passes,
+                      "start_pose": [float(v) for v in c.start_pose], "stateless": c.stateless}
+    if config.provenance:
+        out["provenance"] = dict(config.provenance)
+    return out
+
+
+def from_dict(data: dict[str, Any], source: str = "<config>") -> EstimatorConfig:
+    """A validated config from plain data; errors name ``source`` and the key."""
+    validate(data, source)
+    terms = {
+        name: TermConfig(weight=float(data[name]["weight"]), exponent=float(data[name]["exponent"]),
+                         components=tuple(float(v) for v in data[name]["components"]))
+        for name in TERMS
+    }
+    cl = data["climber"]
+    return EstimatorConfig(
+        **terms,
+        alignment=data["dynamic"]["alignment"],
+        bounds=JointLimits(lower=tuple(float(v) for v in data["domain"]["lower"]),
+                           upper=tuple(float(v) for v in data["domain"]["upper"])),
+        climber=ClimberConfig(first_step=float(cl["first_step"]), halvings=cl["halvings"],
+                              passes=cl["passes"], start_pose=tuple(float(v) for v in cl["start_pose"]),
+                              stateless=cl["stateless"]),
+        provenance=tuple((str(k), str(v)) for k, v in data.get("provenance", {}).items()),
+    )
+
+
+def load_config(path: Path | str) -> EstimatorConfig:
+    """Read a TOML config file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such config file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    return from_dict(data, str(path))
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _inline_arrays(text: str) -> str:
+    # tomli_w puts one array item a line; configs read better with a list on one line.
+    return re.sub(r"\[\n((?:    [^\n]*,\n)+)\]",
+                  lambda m: "[" + ", ".join(x.strip().rstrip(",") for x in m.group(1).splitlines()) + "]",
+                  text)
+
+
+def dumps_config(config: EstimatorConfig, header: str = "") -> str:
+    body = _inline_arrays(tomli_w.dumps(to_dict(config)))
+    if header:
+        body = "".join(f"# {line}\n" for line in header.splitlines()) + "\n" + body
+    return body
+
+
+def save_config(config: EstimatorConfig, path: Path | str, header: str = "") -> None:
+    """Write a config as TOML, atomically."""
+    atomic_write_text(Path(path), dumps_config(config, header))

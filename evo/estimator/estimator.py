@@ -1,0 +1,89 @@
+"""The pose estimator as users call it: batch over a stream, or streaming frame by frame
+(thesis: "Algorithm implementation"; SPEC §5), plus the two baselines of the thesis's
+Appendix A: the all-zeros answer and gravity-only.
+
+Both uses run the compiled kernel on the same stream memory, so feeding a stream one frame
+at a time gives exactly the angles of one batch call, and never looks at a later reading.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from evo.arm.geometry import DEFAULT_GEOMETRY, ArmGeometry
+from evo.estimator import kernel, reference
+from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
+from evo.estimator.model import make_params
+
+BASELINES: tuple[str, ...] = ("zeros", "gravity")
+
+
+def gravity_only() -> EstimatorConfig:
+    """The static term alone, no constraints: the thesis's "free form" gravity baseline."""
+    off7, off3 = (1.0,) * 7, (1.0,) * 3
+    return EstimatorConfig(
+        static=TermConfig(1.0, 1.0, off3), domain=TermConfig(0.0, 1.0, off7),
+        smooth0=TermConfig(0.0, 1.0, off7), smooth1=TermConfig(0.0, 1.0, off7),
+        dynamic=TermConfig(0.0, 2.0, off3), climber=ClimberConfig(),
+    )
+
+
+class Estimator:
+    """A causal estimator for one arm.
+
+    Args:
+        config: the estimator's settings.
+        geometry: the arm it assumes (mount tilts are ignored: an estimator knows only the
+            nominal mounts). A right arm's readings are mirrored into the model's space.
+        backend: "kernel" (compiled, the default) or "reference" (plain, for checking; batch only).
+    """
+
+    def __init__(self, config: EstimatorConfig, geometry: ArmGeometry = DEFAULT_GEOMETRY,
+                 backend: Literal["kernel", "reference"] = "kernel") -> None:
+        if backend not in ("kernel", "reference"):
+            raise ValueError(f"backend must be 'kernel' or 'reference', got {backend!r}")
+        self.config = config
+        self.geometry = geometry.nominal()
+        self.backend = backend
+        self._params = make_params(config, self.geometry)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the stream: the next frame is a first frame."""
+        self._memory = kernel.new_memory(self._params)
+        self._last_t: float | None = None
+
+    def step(self, t: float, readings: np.ndarray) -> np.ndarray:
+        """Estimate the pose at time t from this frame's readings (3, 3) in m/s²."""
+        if self.backend != "kernel":
+            raise ValueError("streaming use needs the kernel backend")
+        r = np.asarray(readings, dtype=float).reshape(1, 3, 3)
+        if not np.all(np.isfinite(r)):
+            raise ValueError("readings must be finite numbers")
+        if self._last_t is not None and not t > self._last_t:
+            raise ValueError(f"frame times must increase: {t} after {self._last_t}")
+        self._last_t = float(t)
+        return kernel.estimate(np.array([t], dtype=float), r, self._params, self._memory)[0]
+
+    def run(self, t: np.ndarray, readings: np.ndarray) -> np.ndarray:
+        """Estimate a whole stream from its start: angles (N, 7) for times (N,) and readings (N, 3, 3)."""
+        t = np.asarray(t, dtype=float)
+        readings = np.asarray(readings, dtype=float)
+        if self.backend == "reference":
+            return reference.estimate(t, readings, self.config, self.geometry)
+        self.reset()
+        out = kernel.estimate(t, readings, self._params, self._memory)
+        self._last_t = float(t[-1]) if len(t) else None
+        return out
+
+
+def estimate_baseline(name: str, t: np.ndarray, readings: np.ndarray,
+                      geometry: ArmGeometry = DEFAULT_GEOMETRY) -> np.ndarray:
+    """Angles of a baseline: "zeros" (the predefined answer) or "gravity" (static term alone)."""
+    if name == "zeros":
+        return np.zeros((len(t), 7))
+    if name == "gravity":
+        return Estimator(gravity_only(), geometry).run(t, readings)
+    raise ValueError(f"unknown baseline {name!r}; known: {', '.join(BASELINES)}")

@@ -1,0 +1,383 @@
+"""The estimator's compiled hot loop (numba), equal to :mod:`evo.estimator.reference`
+frame by frame (thesis: "Algorithm implementation"; SPEC §5).
+
+It performs the reference's floating-point operations in the reference's order, so the
+two agree to the bit; it is faster because a one-angle move only recomputes what that
+angle changes. The chain is split where angles enter it:
+
+    positions, from the hand inwards:  H  = J3 W3 m3 + B2        (a5..a7)
+                                       F2 = J2 m2 + B1, H2 = J2 H + B1   (a4..a7)
+                                       L  = J1 [m1, F2, H2]     (all)
+    sensor-frame gravity, outside in:  G1 = J1^T z, G2 = J2^T G1, G3 = W3^T J3^T G2
+
+and every term keeps its per-sensor or per-angle parts, summed in the reference's order.
+A candidate is built in a second copy of the state; taking it swaps the copies.
+
+State layout (one float64 row per copy): see the offsets below.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from evo.arm.sensor import G
+from evo.estimator.model import MIN_READING, TIE_RTOL, Params
+
+# Offsets into a state row.
+X_, C_, S_, CT_, ST_ = 0, 7, 14, 21, 22
+H_, F2_, H2_, L_ = 23, 26, 29, 32          # L: 3 sensors x 3
+G1_, G2_, G3_ = 41, 44, 47
+STAT_, DYN_ = 50, 53                        # per-sensor parts
+DOM_, SM0_, SM1_ = 56, 63, 70               # per-angle parts
+NSTATE = 77
+
+# Frame context: unit readings, readings, previous readings, L(p0), v0, cos/sin of p0.
+U_, O_, OP_, L0_, V0_, PC_, PS_, PCT_, PST_ = 0, 9, 18, 27, 36, 45, 52, 59, 60
+NCTX = 61
+
+_jit = numba.njit(cache=True, nogil=True)
+# Helpers are inlined at numba level: calls passing arrays otherwise cost reference
+# counting that dwarfs the arithmetic.
+_inline = numba.njit(cache=True, nogil=True, inline="always")
+
+
+@_inline
+def _rx(c, s, v0, v1, v2):
+    return v0, c * v1 + s * v2, -s * v1 + c * v2
+
+
+@_inline
+def _ry(c, s, v0, v1, v2):
+    return c * v0 + s * v2, v1, -s * v0 + c * v2
+
+
+@_inline
+def _rz(c, s, v0, v1, v2):
+    return c * v0 + s * v1, -s * v0 + c * v1, v2
+
+
+@_inline
+def _norm3(a0, a1, a2):
+    return math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+
+
+@_inline
+def _put(st, o, v):
+    st[o] = v[0]
+    st[o + 1] = v[1]
+    st[o + 2] = v[2]
+
+
+@_inline
+def _get(st, o):
+    return st[o], st[o + 1], st[o + 2]
+
+
+@_inline
+def _hand(st, mounts, l2):
+    v = _rx(st[C_ + 6], st[S_ + 6], mounts[2, 0], mounts[2, 1], mounts[2, 2])
+    v = _rz(st[C_ + 5], st[S_ + 5], v[0], v[1], v[2])
+    v = _ry(st[C_ + 4], st[S_ + 4], v[0], v[1], v[2])
+    _put(st, H_, (v[0], v[1] + l2, v[2]))
+
+
+@_inline
+def _elbow(st, mounts, l1, fore):
+    c, s = st[C_ + 3], st[S_ + 3]
+    if fore:
+        v = _rz(c, s, mounts[1, 0], mounts[1, 1], mounts[1, 2])
+        _put(st, F2_, (v[0], v[1] + l1, v[2]))
+    v = _rz(c, s, st[H_], st[H_ + 1], st[H_ + 2])
+    _put(st, H2_, (v[0], v[1] + l1, v[2]))
+
+
+@_inline
+def _shoulder(st, n, v0, v1, v2):
+    v = _ry(st[CT_], st[ST_], v0, v1, v2)
+    v = _rx(st[C_ + 1], st[S_ + 1], v[0], v[1], v[2])
+    _put(st, L_ + 3 * n, _ry(st[C_], st[S_], v[0], v[1], v[2]))
+
+
+@_inline
+def _to_sensor(n, v0, v1, v2, cs, c, s, ct, stw):
+    """O_n^T (v0, v1, v2); cos and sin of the pose are cs[c:c+7], cs[s:s+7]."""
+    v = _ry(cs[c], -cs[s], v0, v1, v2)
+    v = _rx(cs[c + 1], -cs[s + 1], v[0], v[1], v[2])
+    v = _ry(ct, -stw, v[0], v[1], v[2])
+    if n == 0:
+        return v
+    v = _rz(cs[c + 3], -cs[s + 3], v[0], v[1], v[2])
+    if n == 1:
+        return v
+    v = _ry(cs[c + 4], -cs[s + 4], v[0], v[1], v[2])
+    v = _rz(cs[c + 5], -cs[s + 5], v[0], v[1], v[2])
+    v = _rx(cs[c + 6], -cs[s + 6], v[0], v[1], v[2])
+    return -v[1], v[0], v[2]
+
+
+@_inline
+def _gravity_dirs(st, first):
+    """G_n = O_n^T z from sensor ``first`` on, reusing the prefix before it."""
+    if first == 0:
+        v = _ry(st[C_], -st[S_], 0.0, 0.0, 1.0)
+        v = _rx(st[C_ + 1], -st[S_ + 1], v[0], v[1], v[2])
+        _put(st, G1_, _ry(st[CT_], -st[ST_], v[0], v[1], v[2]))
+    if first <= 1:
+        _put(st, G2_, _rz(st[C_ + 3], -st[S_ + 3], st[G1_], st[G1_ + 1], st[G1_ + 2]))
+    v = _ry(st[C_ + 4], -st[S_ + 4], st[G2_], st[G2_ + 1], st[G2_ + 2])
+    v = _rz(st[C_ + 5], -st[S_ + 5], v[0], v[1], v[2])
+    v = _rx(st[C_ + 6], -st[S_ + 6], v[0], v[1], v[2])
+    _put(st, G3_, (-v[1], v[0], v[2]))
+
+
+@_inline
+def _angle_parts(st, i, ctx_p0, ctx_p1, comp, lower, upper, use_hist):
+    x = st[X_ + i]
+    lo = lower[i]
+    hi = upper[i]
+    if x < lo:
+        d = lo - x
+    elif x > hi:
+        d = x - hi
+    else:
+        d = 0.0
+    st[DOM_ + i] = comp[1, i] * d
+    if use_hist:
+        st[SM0_ + i] = comp[2, i] * abs(x - ctx_p0[i])
+        st[SM1_ + i] = comp[3, i] * abs(x - 2.0 * ctx_p0[i] + ctx_p1[i])
+
+
+@_inline
+def _sensor_parts(st, n, ctx, comp, active, use_hist, dt0, den, centred):
+    if active[0]:
+        g = G1_ + 3 * n
+        u = U_ + 3 * n
+        st[STAT_ + n] = comp[0, n] * _norm3(ctx[u] - st[g], ctx[u + 1] - st[g + 1], ctx[u + 2] - st[g + 2])
+    if use_hist and active[4]:
+        lo = L_ + 3 * n
+        q = L0_ + 3 * n
+        r = V0_ + 3 * n
+        a0 = ((st[lo] - ctx[q]) / dt0 - ctx[r]) / den
+        a1 = ((st[lo + 1] - ctx[q + 1]) / dt0 - ctx[r + 1]) / den
+        a2 = ((st[lo + 2] - ctx[q + 2]) / dt0 - ctx[r + 2]) / den
+        a2 = a2 + G
+        if centred:
+            v = _to_sensor(n, a0, a1, a2, ctx, PC_, PS_, ctx[PCT_], ctx[PST_])
+            ob = OP_ + 3 * n
+        else:
+            v = _to_sensor(n, a0, a1, a2, st, C_, S_, st[CT_], st[ST_])
+            ob = O_ + 3 * n
+        st[DYN_ + n] = comp[4, n] * _norm3(v[0] - ctx[ob], v[1] - ctx[ob + 1], v[2] - ctx[ob + 2])
+
+
+@_inline
+def power(e, p):
+    """e ** p, with the exponents 1 and 2 done exactly (as the reference does)."""
+    if p == 1.0:
+        return e
+    if p == 2.0:
+        return e * e
+    return e ** p
+
+
+@_inline
+def _total(st, weight, expo, active, use_hist):
+    total = 0.0
+    if active[0]:
+        e = 0.0
+        for n in range(3):
+            e += st[STAT_ + n]
+        total += weight[0] * power(e, expo[0])
+    if active[1]:
+        e = 0.0
+        for i in range(7):
+            e += st[DOM_ + i]
+        total += weight[1] * power(e, expo[1])
+    if not use_hist:
+        return total
+    if active[2]:
+        e = 0.0
+        for i in range(7):
+            e += st[SM0_ + i]
+        total += weight[2] * power(e, expo[2])
+    if active[3]:
+        e = 0.0
+        for i in range(7):
+            e += st[SM1_ + i]
+        total += weight[3] * power(e, expo[3])
+    if active[4]:
+        e = 0.0
+        for n in range(3):
+            e += st[DYN_ + n]
+        total += weight[4] * power(e, expo[4])
+    return total
+
+
+@_inline
+def _update(st, i, ctx, p0, p1, comp, active, lower, upper, mounts, l1, l2, use_hist, dt0, den,
+            centred):
+    """Recompute everything angle i feeds, after st[X_+i] changed (i = -1: everything)."""
+    if i < 0:
+        for j in range(7):
+            st[C_ + j] = math.cos(st[X_ + j])
+            st[S_ + j] = math.sin(st[X_ + j])
+    else:
+        st[C_ + i] = math.cos(st[X_ + i])
+        st[S_ + i] = math.sin(st[X_ + i])
+    if i <= 0 or i == 2:
+        tw = st[X_ + 2] - st[X_ + 0]
+        st[CT_] = math.cos(tw)
+        st[ST_] = math.sin(tw)
+    if i < 0 or i >= 4:
+        _hand(st, mounts, l2)
+    if i < 0 or i >= 3:
+        _elbow(st, mounts, l1, i <= 3)
+    first = 0 if i <= 2 else (1 if i == 3 else 2)
+    if first == 0:
+        _shoulder(st, 0, mounts[0, 0], mounts[0, 1], mounts[0, 2])
+    if first <= 1:
+        _shoulder(st, 1, st[F2_], st[F2_ + 1], st[F2_ + 2])
+    _shoulder(st, 2, st[H2_], st[H2_ + 1], st[H2_ + 2])
+    if active[0]:
+        _gravity_dirs(st, first)
+    for n in range(first, 3):
+        _sensor_parts(st, n, ctx, comp, active, use_hist, dt0, den, centred)
+    if i < 0:
+        for j in range(7):
+            _angle_parts(st, j, p0, p1, comp, lower, upper, use_hist)
+    else:
+        _angle_parts(st, i, p0, p1, comp, lower, upper, use_hist)
+
+
+@_inline
+def _positions(x, mounts, l1, l2, out, st):
+    """Sensor positions of pose x into out (9,), through a scratch state row."""
+    for j in range(7):
+        st[X_ + j] = x[j]
+        st[C_ + j] = math.cos(x[j])
+        st[S_ + j] = math.sin(x[j])
+    tw = x[2] - x[0]
+    st[CT_] = math.cos(tw)
+    st[ST_] = math.sin(tw)
+    _hand(st, mounts, l2)
+    _elbow(st, mounts, l1, True)
+    _shoulder(st, 0, mounts[0, 0], mounts[0, 1], mounts[0, 2])
+    _shoulder(st, 1, st[F2_], st[F2_ + 1], st[F2_ + 2])
+    _shoulder(st, 2, st[H2_], st[H2_ + 1], st[H2_ + 2])
+    for j in range(9):
+        out[j] = st[L_ + j]
+
+
+@_jit
+def run_frames(t, obs, weight, expo, comp, active, lower, upper, mounts, l1, l2, first_step,
+               halvings, passes, start, stateless, centred, mirror, mem, out):
+    """Estimate frames t (N,), readings obs (N, 3, 3) into out (N, 7).
+
+    ``mem`` (float64, ``MEM_SIZE``) carries the stream between calls: frame count,
+    last two times, last two estimates and the last readings, so a stream fed one frame
+    at a time gives the same angles as one batch call.
+    """
+    st = np.empty((2, NSTATE))
+    ctx = np.zeros(NCTX)
+    scratch = np.empty(NSTATE)
+    l1buf = np.empty(9)
+    p0 = mem[3:10]
+    p1 = mem[10:17]
+    xstart = np.empty(7)
+    for k in range(t.shape[0]):
+        kk = int(mem[0])
+        for n in range(3):
+            for j in range(3):
+                v = obs[k, n, j]
+                if mirror and j == 1:
+                    v = -v
+                ctx[O_ + 3 * n + j] = v
+            r = _norm3(ctx[O_ + 3 * n], ctx[O_ + 3 * n + 1], ctx[O_ + 3 * n + 2])
+            for j in range(3):
+                ctx[U_ + 3 * n + j] = 0.0 if r < MIN_READING else ctx[O_ + 3 * n + j] / r
+        use_hist = kk >= 1 and not stateless
+        dt0 = t[k] - mem[1] if kk >= 1 else 0.0
+        dt1 = mem[1] - mem[2] if kk >= 2 else dt0
+        if kk == 1:
+            for j in range(7):
+                p1[j] = p0[j]
+        den = 0.0
+        if use_hist:
+            _positions(p0, mounts, l1, l2, ctx[L0_:L0_ + 9], scratch)
+            _positions(p1, mounts, l1, l2, l1buf, scratch)
+            for j in range(9):
+                ctx[V0_ + j] = (ctx[L0_ + j] - l1buf[j]) / dt1
+            den = 0.5 * dt0 + 0.5 * dt1
+            for j in range(7):
+                ctx[PC_ + j] = math.cos(p0[j])
+                ctx[PS_ + j] = math.sin(p0[j])
+            ctx[PCT_] = math.cos(p0[2] - p0[0])
+            ctx[PST_] = math.sin(p0[2] - p0[0])
+        for j in range(7):
+            xstart[j] = start[j] if (stateless or kk == 0) else p0[j]
+        # climb
+        cur = st[0]
+        cand = st[1]
+        for j in range(7):
+            cur[X_ + j] = xstart[j]
+        _update(cur, -1, ctx, p0, p1, comp, active, lower, upper, mounts, l1, l2, use_hist,
+                dt0, den, centred)
+        e = _total(cur, weight, expo, active, use_hist)
+        step = first_step
+        for _level in range(halvings + 1):
+            for _pass in range(passes):
+                improved = False
+                for i in range(7):
+                    for sgn in (1.0, -1.0):
+                        for j in range(NSTATE):
+                            cand[j] = cur[j]
+                        cand[X_ + i] = cur[X_ + i] + sgn * step
+                        _update(cand, i, ctx, p0, p1, comp, active, lower, upper, mounts, l1, l2,
+                                use_hist, dt0, den, centred)
+                        ec = _total(cand, weight, expo, active, use_hist)
+                        if ec < e - TIE_RTOL * e:
+                            cur, cand = cand, cur
+                            e = ec
+                            improved = True
+                            break
+                if not improved:
+                    break
+            step = step * 0.5
+        for j in range(7):
+            out[k, j] = cur[X_ + j]
+        # roll the history
+        for j in range(7):
+            p1[j] = p0[j]
+            p0[j] = cur[X_ + j]
+        for j in range(9):
+            ctx[OP_ + j] = ctx[O_ + j]
+        mem[2] = mem[1]
+        mem[1] = t[k]
+        mem[0] = kk + 1
+
+
+MEM_SIZE = 17
+
+
+def new_memory(p: Params) -> np.ndarray:
+    """A fresh stream memory: no frames seen, history at the start pose."""
+    mem = np.zeros(MEM_SIZE)
+    mem[3:10] = p.start_pose
+    mem[10:17] = p.start_pose
+    return mem
+
+
+def estimate(t: np.ndarray, readings: np.ndarray, p: Params, mem: np.ndarray | None = None) -> np.ndarray:
+    """Angles (N, 7) for times (N,) and readings (N, 3, 3); ``mem`` continues a stream."""
+    t = np.ascontiguousarray(t, dtype=np.float64)
+    readings = np.ascontiguousarray(readings, dtype=np.float64)
+    out = np.empty((len(t), 7))
+    if mem is None:
+        mem = new_memory(p)
+    run_frames(t, readings, p.weight, p.exponent, p.components, p.active, p.lower, p.upper,
+               p.mounts, p.l1, p.l2, p.first_step, p.halvings, p.passes, p.start_pose,
+               p.stateless, p.alignment == 1, p.mirror, mem, out)
+    return out

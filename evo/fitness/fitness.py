@@ -1,0 +1,145 @@
+"""The fitness function: a configuration's error over a list of scenarios (thesis:
+"Finding optimal algorithm settings"; SPEC §6).
+
+Each scenario is simulated once and reused for every configuration. The score is a
+declared objective (a quantity and a statistic of :mod:`evo.fitness.metrics`; by default
+the mean absolute position error over elbow, wrist and tip, in metres), computed per group
+of scenarios (a regime, or a fixed T) and aggregated over groups: "mean" (default),
+"worst" (the largest group score) or "pooled" (all frames together). Lower is better.
+
+:func:`score` is a pure function of (config, scenarios, objective, aggregate): it is what
+parallel workers run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from evo.errors import ConfigError
+from evo.estimator.config import EstimatorConfig
+from evo.estimator.estimator import Estimator, estimate_baseline
+from evo.fitness.metrics import QUANTITIES, STATISTICS, ErrorSums, error_sums
+from evo.fitness.scenario import Scenario, ScenarioSpec
+
+AGGREGATES: tuple[str, ...] = ("mean", "worst", "pooled")
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What the score measures: ``quantity`` (see :data:`QUANTITIES`) and ``statistic`` (mae, mse)."""
+
+    quantity: str = "positions"
+    statistic: str = "mae"
+
+    def __post_init__(self) -> None:
+        if self.quantity not in QUANTITIES:
+            raise ConfigError(f"objective quantity must be one of {', '.join(QUANTITIES)}; got {self.quantity!r}")
+        if self.statistic not in STATISTICS:
+            raise ConfigError(f"objective statistic must be mae or mse; got {self.statistic!r}")
+
+    @property
+    def name(self) -> str:
+        return f"{self.quantity}_{self.statistic}"
+
+    @staticmethod
+    def parse(text: str) -> "Objective":
+        """"positions_mae", "tip_mse", "a2_mae", ..."""
+        quantity, _, statistic = text.rpartition("_")
+        if not quantity:
+            raise ConfigError(f"objective must look like QUANTITY_STATISTIC (e.g. positions_mae), got {text!r}")
+        return Objective(quantity, statistic)
+
+
+@dataclass(frozen=True, eq=False)
+class FitnessResult:
+    """A score and what it is made of.
+
+    Attributes:
+        score: the aggregated objective (lower is better).
+        breakdown: every metric over all frames pooled, as {"<quantity>_<statistic>": value}.
+        groups: the objective per group (regime or T).
+        scenarios: the objective per scenario label.
+    """
+
+    score: float
+    breakdown: dict[str, float] = field(default_factory=dict)
+    groups: dict[str, float] = field(default_factory=dict)
+    scenarios: dict[str, float] = field(default_factory=dict)
+
+
+def _aggregate(values: Iterable[float], how: str) -> float:
+    v = list(values)
+    return float(max(v)) if how == "worst" else float(np.mean(v))
+
+
+def score_estimates(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray],
+                    objective: Objective = Objective(), aggregate: str = "mean") -> FitnessResult:
+    """Score given estimates (one (N, 7) array per scenario)."""
+    if aggregate not in AGGREGATES:
+        raise ConfigError(f"aggregate must be one of {', '.join(AGGREGATES)}; got {aggregate!r}")
+    per: dict[str, ErrorSums] = {}
+    groups: dict[str, ErrorSums] = {}
+    for sc, est in zip(scenarios, estimates):
+        sums = error_sums(sc.frames.angles, est, sc.geometry)
+        per[sc.spec.label] = sums
+        g = sc.spec.group
+        groups[g] = groups[g] + sums if g in groups else sums
+    total = sum(per.values(), start=ErrorSums(np.zeros(len(QUANTITIES)), np.zeros(len(QUANTITIES)), 0))
+    q, s = objective.quantity, objective.statistic
+    group_scores = {g: v.value(q, s) for g, v in groups.items()}
+    score = total.value(q, s) if aggregate == "pooled" else _aggregate(group_scores.values(), aggregate)
+    return FitnessResult(score=score, breakdown=total.as_dict(), groups=group_scores,
+                         scenarios={k: v.value(q, s) for k, v in per.items()})
+
+
+def score(config: EstimatorConfig, scenarios: Sequence[Scenario], objective: Objective = Objective(),
+          aggregate: str = "mean") -> FitnessResult:
+    """Run the estimator with ``config`` on every scenario and score it: a pure function."""
+    estimates = [Estimator(config, sc.geometry).run(sc.frames.t, sc.frames.observed) for sc in scenarios]
+    return score_estimates(scenarios, estimates, objective, aggregate)
+
+
+class Fitness:
+    """A fitness function over fixed scenarios.
+
+    Args:
+        specs: the scenarios (simulated on first use, once): anything with a
+            ``simulate() -> Scenario`` method, a label and a group.
+        objective: an :class:`Objective` or its name ("positions_mae").
+        aggregate: how group scores combine: "mean", "worst" or "pooled".
+    """
+
+    def __init__(self, specs: Sequence[ScenarioSpec], objective: Objective | str = Objective(),
+                 aggregate: str = "mean") -> None:
+        if not specs:
+            raise ConfigError("a fitness needs at least one scenario")
+        if aggregate not in AGGREGATES:
+            raise ConfigError(f"aggregate must be one of {', '.join(AGGREGATES)}; got {aggregate!r}")
+        self.specs = tuple(specs)
+        self.objective = Objective.parse(objective) if isinstance(objective, str) else objective
+        self.aggregate = aggregate
+        self._scenarios: list[Scenario] | None = None
+
+    @property
+    def scenarios(self) -> list[Scenario]:
+        if self._scenarios is None:
+            self._scenarios = [s.simulate() for s in self.specs]
+        return self._scenarios
+
+    @property
+    def frames(self) -> int:
+        return sum(len(s) for s in self.scenarios)
+
+    def evaluate(self, config: EstimatorConfig) -> FitnessResult:
+        return score(config, self.scenarios, self.objective, self.aggregate)
+
+    def baseline(self, name: str) -> FitnessResult:
+        """The score of a baseline ("zeros" or "gravity")."""
+        est = [estimate_baseline(name, sc.frames.t, sc.frames.observed, sc.geometry) for sc in self.scenarios]
+        return score_estimates(self.scenarios, est, self.objective, self.aggregate)
+
+    def __call__(self, config: EstimatorConfig) -> float:
+        return self.evaluate(config).score

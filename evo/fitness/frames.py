@@ -1,0 +1,156 @@
+"""Frames: what a scenario or a log gives the estimator, and their files (SPEC §3–4).
+
+A frame holds a time, the true pose with its exact derivatives (where known), the exact
+readings in m/s², the WiiMote counts and the ``observed`` readings the estimator is given
+(dequantised counts, or noisy unquantised readings). Files are Parquet or CSV (by suffix),
+one row a frame, columns named below.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from evo.arm.geometry import ANGLE_NAMES
+from evo.arm.sensor import dequantise
+from evo.errors import FramesError
+
+AXES = ("x", "y", "z")
+ANGLE_COLUMNS = list(ANGLE_NAMES)
+RATE_COLUMNS = [f"d{a}" for a in ANGLE_NAMES]
+ACCEL_COLUMNS = [f"dd{a}" for a in ANGLE_NAMES]
+
+
+def sensor_columns(prefix: str) -> list[str]:
+    """Column names of a (3 sensors x 3 axes) block: ``r1x ... r3z`` for prefix "r"."""
+    return [f"{prefix}{n}{ax}" for n in (1, 2, 3) for ax in AXES]
+
+
+READING_COLUMNS = sensor_columns("r")
+COUNT_COLUMNS = sensor_columns("c")
+OBSERVED_COLUMNS = sensor_columns("o")
+
+
+@dataclass(frozen=True, eq=False)
+class Frames:
+    """A stream of frames. ``angles``/``rates``/``accels`` are None when no truth is known."""
+
+    t: np.ndarray
+    observed: np.ndarray
+    angles: np.ndarray | None = None
+    rates: np.ndarray | None = None
+    accels: np.ndarray | None = None
+    readings: np.ndarray | None = None
+    counts: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def to_frame(self) -> pd.DataFrame:
+        cols: dict[str, Any] = {"t": self.t}
+        blocks = [
+            (ANGLE_COLUMNS, self.angles), (RATE_COLUMNS, self.rates), (ACCEL_COLUMNS, self.accels),
+        ]
+        for names, arr in blocks:
+            if arr is not None:
+                cols.update({c: arr[:, i] for i, c in enumerate(names)})
+        for names, arr in ((READING_COLUMNS, self.readings), (COUNT_COLUMNS, self.counts),
+                           (OBSERVED_COLUMNS, self.observed)):
+            if arr is not None:
+                flat = arr.reshape(len(self.t), 9)
+                cols.update({c: flat[:, i] for i, c in enumerate(names)})
+        return pd.DataFrame(cols)
+
+
+def write_frames(frames: Frames, path: Path) -> None:
+    """Write frames to ``path`` (.parquet or .csv), atomically."""
+    path = Path(path)
+    df = frames.to_frame()
+    tmp = path.with_name(path.name + ".tmp")
+    if path.suffix == ".parquet":
+        df.to_parquet(tmp, index=False)
+    elif path.suffix == ".csv":
+        df.to_csv(tmp, index=False, float_format="%.17g")
+    else:
+        raise FramesError(f"{path}: frames files end in .parquet or .csv")
+    tmp.replace(path)
+
+
+def read_table(path: Path) -> pd.DataFrame:
+    path = Path(path)
+    if not path.exists():
+        raise FramesError(f"{path}: no such file")
+    try:
+        if path.suffix == ".parquet":
+            return pd.read_parquet(path)
+        if path.suffix == ".csv":
+            return pd.read_csv(path)
+    except Exception as exc:  # pandas/pyarrow raise many types for a bad file
+        raise FramesError(f"{path}: cannot read frames ({exc})") from exc
+    raise FramesError(f"{path}: frames files end in .parquet or .csv")
+
+
+def _block(df: pd.DataFrame, names: list[str], path: Path, required: bool) -> np.ndarray | None:
+    present = [c for c in names if c in df.columns]
+    if not present and not required:
+        return None
+    missing = [c for c in names if c not in df.columns]
+    if missing:
+        raise FramesError(f"{path}: missing column(s) {', '.join(missing)}")
+    arr = df[names].to_numpy(dtype=float)
+    bad = np.argwhere(~np.isfinite(arr))
+    if len(bad):
+        row, col = bad[0]
+        raise FramesError(f"{path}: row {row + 1}, column {names[col]}: not a finite number")
+    return arr
+
+
+def frames_from_table(df: pd.DataFrame, path: Path | str = "<frames>") -> Frames:
+    """Validate a table of frames: columns present, numbers finite, times increasing.
+
+    The observed readings are the ``o*`` columns if present, else the counts ``c*``
+    dequantised, else the exact readings ``r*``.
+    """
+    path = Path(path)
+    if "t" not in df.columns:
+        raise FramesError(f"{path}: missing column t")
+    if len(df) == 0:
+        raise FramesError(f"{path}: no frames")
+    t = _block(df, ["t"], path, True)[:, 0]
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        row = int(np.argmax(steps <= 0)) + 2
+        raise FramesError(f"{path}: row {row}, column t: times must increase ({t[row - 2]} then {t[row - 1]})")
+    n = len(t)
+    counts = _block(df, COUNT_COLUMNS, path, False)
+    if counts is not None and (np.any(counts < 0) or np.any(counts > 255) or np.any(counts != np.round(counts))):
+        bad = np.argwhere((counts < 0) | (counts > 255) | (counts != np.round(counts)))[0]
+        raise FramesError(f"{path}: row {bad[0] + 1}, column {COUNT_COLUMNS[bad[1]]}: counts are integers 0..255")
+    readings = _block(df, READING_COLUMNS, path, False)
+    observed = _block(df, OBSERVED_COLUMNS, path, False)
+    if observed is None:
+        if counts is not None:
+            observed = dequantise(counts)
+        elif readings is not None:
+            observed = readings
+        else:
+            raise FramesError(f"{path}: missing readings: need columns o1x..o3z, c1x..c3z or r1x..r3z")
+    shape = (n, 3, 3)
+    return Frames(
+        t=t,
+        observed=observed.reshape(shape),
+        angles=_block(df, ANGLE_COLUMNS, path, False),
+        rates=_block(df, RATE_COLUMNS, path, False),
+        accels=_block(df, ACCEL_COLUMNS, path, False),
+        readings=None if readings is None else readings.reshape(shape),
+        counts=None if counts is None else counts.reshape(shape).astype(np.uint8),
+    )
+
+
+def read_frames(path: Path) -> Frames:
+    """Read and validate a frames file."""
+    return frames_from_table(read_table(path), path)

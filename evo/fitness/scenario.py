@@ -1,0 +1,224 @@
+"""Scenario specs and the seeded simulator (thesis: "Sample generation", "Reproducing
+WiiMote readings"; SPEC §3–4).
+
+A :class:`ScenarioSpec` is frozen and hashable: it names everything a scenario depends on,
+so :func:`simulate` is a pure function of it and gives bit-identical arrays in any process.
+Randomness comes from ``numpy.random.SeedSequence(seed)`` split into independent streams
+(motion, timing, sensor units, per-sample noise, mounts), so switching one noise source
+on does not change the motion.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from evo.arm.geometry import ArmGeometry
+from evo.arm.kinematics import sensor_readings_first
+from evo.arm.sensor import COUNTS_PER_G, G, counts_float, dequantise
+from evo.errors import ScenarioError
+from evo.fitness.frames import Frames
+from evo.fitness.motion import evaluate_plan, plan_movements
+
+#: Movement-time ranges (seconds) of the motion-speed regimes (SPEC §4).
+REGIMES: dict[str, tuple[float, float]] = {
+    "fast": (0.25, 0.5),
+    "medium": (0.5, 1.0),
+    "slow": (1.0, 2.0),
+    "all": (0.25, 2.0),
+}
+
+
+def regime_range(regime: str) -> tuple[float, float]:
+    try:
+        return REGIMES[regime]
+    except KeyError:
+        raise ScenarioError(f"unknown regime {regime!r}; known: {', '.join(REGIMES)}") from None
+
+
+@dataclass(frozen=True)
+class NoiseSpec:
+    """Noise sources of a scenario (SPEC §3). Count-scale values are in WiiMote counts.
+
+    Attributes:
+        quantise: the estimator sees 8-bit counts (True) or exact readings (False).
+        zero_offset: each unit's per-axis zero offset, uniform in ±zero_offset counts.
+        idle_noise: standard deviation of per-sample Gaussian noise, in counts
+            (the thesis saw ±2 counts, 0.06 g, at rest).
+        mount_shift: standard deviation of each mount's position error (m).
+        mount_tilt: standard deviation of each mount's orientation error (rad, per axis).
+    """
+
+    quantise: bool = True
+    zero_offset: float = 0.0
+    idle_noise: float = 0.0
+    mount_shift: float = 0.0
+    mount_tilt: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("zero_offset", "idle_noise", "mount_shift", "mount_tilt"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ScenarioError(f"noise {name} must be a finite number >= 0, got {v}")
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """Everything a simulated scenario depends on.
+
+    Attributes:
+        seed: the scenario's seed.
+        regime: a name in :data:`REGIMES` (ignored when ``movement_time`` is set).
+        movement_time: a fixed movement time T in seconds (fixed-T sweeps), or None.
+        duration: seconds of motion.
+        dt: frame interval in seconds (thesis: 30 ms).
+        jitter: each frame time moves by up to ±jitter·dt (0 <= jitter < 0.5).
+        noise: the noise sources.
+        geometry: the true arm; the estimator is given ``geometry.nominal()``.
+        name: a label for tables; not part of the simulation.
+    """
+
+    seed: int = 0
+    regime: str = "all"
+    movement_time: float | None = None
+    duration: float = 60.0
+    dt: float = 0.03
+    jitter: float = 0.0
+    noise: NoiseSpec = field(default_factory=NoiseSpec)
+    geometry: ArmGeometry = field(default_factory=ArmGeometry)
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise ScenarioError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if self.movement_time is None:
+            regime_range(self.regime)
+        elif not (math.isfinite(self.movement_time) and 0.05 <= self.movement_time <= 30.0):
+            raise ScenarioError(f"movement_time must be between 0.05 and 30 s, got {self.movement_time}")
+        if not (math.isfinite(self.duration) and 0 < self.duration <= 86400):
+            raise ScenarioError(f"duration must be between 0 and 86400 s, got {self.duration}")
+        if not (math.isfinite(self.dt) and 1e-4 <= self.dt <= 1.0):
+            raise ScenarioError(f"dt must be between 0.0001 and 1 s, got {self.dt}")
+        if not (math.isfinite(self.jitter) and 0.0 <= self.jitter < 0.5):
+            raise ScenarioError(f"jitter must be in [0, 0.5), got {self.jitter}")
+
+    @property
+    def t_range(self) -> tuple[float, float]:
+        if self.movement_time is not None:
+            return (self.movement_time, self.movement_time)
+        return regime_range(self.regime)
+
+    @property
+    def label(self) -> str:
+        if self.name:
+            return self.name
+        speed = f"T{self.movement_time:g}" if self.movement_time is not None else self.regime
+        return f"{speed}-s{self.seed}"
+
+    @property
+    def group(self) -> str:
+        """What the scenario is aggregated under: its regime, or its fixed T."""
+        return f"T{self.movement_time:g}" if self.movement_time is not None else self.regime
+
+    def simulate(self) -> "Scenario":
+        """The scenario of this spec (every kind of spec has this method)."""
+        return simulate(self)
+
+    def key(self) -> str:
+        """A stable digest of the spec's content (for caches and file names)."""
+        return hashlib.sha256(repr(replace(self, name="")).encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A simulated scenario: its spec, its frames and the arm the estimator assumes."""
+
+    spec: ScenarioSpec
+    frames: Frames
+    geometry: ArmGeometry
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+
+def _streams(seed: int) -> list[np.random.Generator]:
+    return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
+
+
+def _misplace(geometry: ArmGeometry, noise: NoiseSpec, rng: np.random.Generator) -> ArmGeometry:
+    shift = rng.normal(0.0, 1.0, size=(3, 3)) * noise.mount_shift
+    tilt = rng.normal(0.0, 1.0, size=(3, 3)) * noise.mount_tilt
+    mounts = [tuple(np.asarray(m) + d) for m, d in zip(geometry.mounts, shift)]
+    tilts = [tuple(np.asarray(t) + d) for t, d in zip(geometry.tilts, tilt)]
+    return replace(
+        geometry,
+        mount_upper=mounts[0], mount_fore=mounts[1], mount_hand=mounts[2],
+        tilt_upper=tilts[0], tilt_fore=tilts[1], tilt_hand=tilts[2],
+    )
+
+
+def frame_times(spec: ScenarioSpec, rng: np.random.Generator) -> np.ndarray:
+    n = int(math.floor(spec.duration / spec.dt + 1e-9)) + 1
+    t = np.arange(n) * spec.dt
+    if spec.jitter > 0:
+        t[1:] += rng.uniform(-spec.jitter, spec.jitter, size=n - 1) * spec.dt
+    return t
+
+
+#: Frames simulated at a time: long enough to amortise numpy's per-call cost, short
+#: enough that a chunk's arrays stay in cache.
+CHUNK = 8192
+
+
+def sense(
+    t: np.ndarray,
+    angles: np.ndarray,
+    rates: np.ndarray,
+    accels: np.ndarray,
+    true_geometry: ArmGeometry,
+    noise: NoiseSpec,
+    unit_rng: np.random.Generator,
+    sample_rng: np.random.Generator,
+) -> Frames:
+    """Readings, counts and observed readings of a motion with known angles (N, 7) and
+    their exact derivatives (the mocap path)."""
+    def chunk(sl: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return tuple(np.ascontiguousarray(x[sl].T) for x in (angles, rates, accels))
+
+    return _sense_chunks(t, chunk, true_geometry, noise, unit_rng, sample_rng)
+
+
+def _sense_chunks(t, motion, true_geometry, noise, unit_rng, sample_rng) -> Frames:
+    n = len(t)
+    angles, rates, accels = (np.empty((n, 7)) for _ in range(3))
+    readings, observed = np.empty((n, 3, 3)), np.empty((n, 3, 3))
+    counts = np.empty((n, 3, 3), dtype=np.uint8)
+    offset = unit_rng.uniform(-1.0, 1.0, size=(3, 3)).T[:, :, None] * noise.zero_offset
+    for lo in range(0, n, CHUNK):
+        sl = slice(lo, lo + CHUNK)
+        a, da, dda = motion(sl)
+        r = sensor_readings_first(a, da, dda, true_geometry, G)  # (3 xyz, 3 sensors, m)
+        count_noise = offset
+        if noise.idle_noise > 0:
+            count_noise = offset + sample_rng.normal(0.0, noise.idle_noise, size=r.shape)
+        raw = counts_float(r) + count_noise
+        c = np.clip(np.trunc(raw + 0.5), 0, 255)
+        o = dequantise(c) if noise.quantise else r + count_noise * (G / COUNTS_PER_G)
+        readings[sl], counts[sl], observed[sl] = r.transpose(2, 1, 0), c.transpose(2, 1, 0), o.transpose(2, 1, 0)
+        angles[sl], rates[sl], accels[sl] = a.T, da.T, dda.T
+    return Frames(t=t, observed=observed, angles=angles, rates=rates, accels=accels,
+                  readings=readings, counts=counts)
+
+
+def simulate(spec: ScenarioSpec) -> Scenario:
+    """Simulate a scenario: a pure function of ``spec``."""
+    motion_rng, time_rng, unit_rng, sample_rng, mount_rng = _streams(spec.seed)
+    plan = plan_movements(motion_rng, spec.geometry.limits, spec.duration, spec.t_range)
+    t = frame_times(spec, time_rng)
+    true_geometry = _misplace(spec.geometry, spec.noise, mount_rng)
+    frames = _sense_chunks(t, lambda sl: evaluate_plan(plan, t[sl]), true_geometry, spec.noise,
+                           unit_rng, sample_rng)
+    return Scenario(spec=spec, frames=frames, geometry=spec.geometry.nominal())

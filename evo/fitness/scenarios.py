@@ -1,0 +1,75 @@
+"""Named scenario sets: what configurations are trained and judged on (thesis: "Finding
+optimal algorithm settings", "Experimental results"; SPEC §4, §6).
+
+Training and held-out sets are disjoint by construction: their seeds come from disjoint
+ranges, and the held-out set adds variants the training set never has (other noise,
+misplaced mounts, other arm sizes). "sweep" holds fixed-T scenarios for error-against-
+movement-time curves (thesis Appendix A).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from evo.arm.geometry import DEFAULT_GEOMETRY
+from evo.errors import ScenarioError
+from evo.fitness.scenario import REGIMES, NoiseSpec, ScenarioSpec
+
+#: Seed ranges: train [10_000, 20_000), held-out [90_000, 100_000), sweep [50_000, 60_000).
+TRAIN_SEED, HELDOUT_SEED, SWEEP_SEED = 10_000, 90_000, 50_000
+#: The noise a training scenario has: 8-bit counts and the idle jitter the thesis saw.
+TRAIN_NOISE = NoiseSpec(quantise=True, idle_noise=0.7)
+#: Held-out noise: stronger idle noise, unit zero offsets and misplaced mounts.
+HELDOUT_NOISE = NoiseSpec(quantise=True, idle_noise=1.0, zero_offset=2.0, mount_shift=0.01, mount_tilt=0.03)
+SWEEP_TIMES: tuple[float, ...] = (0.25, 0.375, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0)
+
+SETS: tuple[str, ...] = ("train", "heldout", "sweep")
+
+
+def _regime_index(regime: str) -> int:
+    if regime not in REGIMES:
+        raise ScenarioError(f"unknown regime {regime!r}; known: {', '.join(REGIMES)}")
+    return list(REGIMES).index(regime)
+
+
+def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float = 60.0,
+                 dt: float = 0.03) -> list[ScenarioSpec]:
+    """The specs of a named set for one regime.
+
+    Args:
+        name: "train", "heldout" or "sweep" (sweep ignores ``regime``).
+        regime: a name in :data:`REGIMES`.
+        count: scenarios per regime (train), or per variant (held-out), or per T (sweep).
+        duration: seconds per scenario.
+        dt: frame interval.
+    """
+    if count < 1:
+        raise ScenarioError(f"count must be at least 1, got {count}")
+    if name == "train":
+        base = TRAIN_SEED + 1000 * _regime_index(regime)
+        return [ScenarioSpec(seed=base + i, regime=regime, duration=duration, dt=dt, noise=TRAIN_NOISE,
+                             name=f"train-{regime}-{i}") for i in range(count)]
+    if name == "heldout":
+        base = HELDOUT_SEED + 1000 * _regime_index(regime)
+        geometries = {
+            "nominal": DEFAULT_GEOMETRY,
+            "long": DEFAULT_GEOMETRY.scaled(0.34, 0.30),
+            "short": DEFAULT_GEOMETRY.scaled(0.26, 0.24),
+        }
+        specs = []
+        for j, (gname, geom) in enumerate(geometries.items()):
+            for i in range(count):
+                specs.append(ScenarioSpec(seed=base + 100 * j + i, regime=regime, duration=duration, dt=dt,
+                                          jitter=0.1, noise=HELDOUT_NOISE, geometry=geom,
+                                          name=f"heldout-{regime}-{gname}-{i}"))
+        return specs
+    if name == "sweep":
+        return [ScenarioSpec(seed=SWEEP_SEED + 100 * j + i, movement_time=T, duration=duration, dt=dt,
+                             noise=TRAIN_NOISE, name=f"sweep-T{T:g}-{i}")
+                for j, T in enumerate(SWEEP_TIMES) for i in range(count)]
+    raise ScenarioError(f"unknown scenario set {name!r}; known: {', '.join(SETS)}")
+
+
+def with_geometry_side(specs: list[ScenarioSpec], side: str) -> list[ScenarioSpec]:
+    """The same specs on a right (or left) arm."""
+    return [replace(s, geometry=replace(s.geometry, side=side)) for s in specs]
