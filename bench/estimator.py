@@ -1,0 +1,68 @@
+"""Benchmark: frames per second of the compiled estimator kernel and of the reference
+estimator in the same run, with their ratio; and of the simulator.
+
+    python bench/estimator.py [--duration 60] [--reference-frames 120] [--config TOML]
+
+The kernel runs on one core (numba, compiled before timing); the reference runs on the
+first --reference-frames frames of the same scenario (it is slow). Each rate is the best of
+--repeats runs, since machines here are noisy. Nothing here is asserted: read the numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from evo.estimator import Estimator, EstimatorConfig, load_config
+from evo.fitness.scenario import NoiseSpec, ScenarioSpec, simulate
+
+
+def best_rate(fn, frames: int, repeats: int) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return frames / best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=60.0, help="scenario seconds for the kernel (default 60)")
+    ap.add_argument("--regime", default="all")
+    ap.add_argument("--reference-frames", type=int, default=120, help="frames for the reference (default 120)")
+    ap.add_argument("--config", help="estimator config TOML (default: the thesis's initial hand-set config)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--sim-seconds", type=float, default=30000.0, help="scenario seconds for the simulator rate")
+    args = ap.parse_args()
+
+    config = load_config(args.config) if args.config else EstimatorConfig()
+    spec = ScenarioSpec(seed=1, regime=args.regime, duration=args.duration, noise=NoiseSpec(idle_noise=0.7))
+    sc = simulate(spec)
+    t, obs = sc.frames.t, sc.frames.observed
+    kernel = Estimator(config, sc.geometry)
+    kernel.run(t[:3], obs[:3])  # compile (or load the cache) before timing
+    k_rate = best_rate(lambda: kernel.run(t, obs), len(t), args.repeats)
+    n = min(args.reference_frames, len(t))
+    ref = Estimator(config, sc.geometry, backend="reference")
+    r_rate = best_rate(lambda: ref.run(t[:n], obs[:n]), n, 1)
+    same = np.abs(ref.run(t[:n], obs[:n]) - kernel.run(t[:n], obs[:n])).max()
+
+    sim_spec = ScenarioSpec(seed=2, regime=args.regime, duration=args.sim_seconds, noise=NoiseSpec(idle_noise=0.7))
+    simulate(ScenarioSpec(duration=1.0))
+    s_frames = len(simulate(sim_spec))
+    s_rate = best_rate(lambda: simulate(sim_spec), s_frames, args.repeats)
+
+    c = config.climber
+    print(f"config: {args.config or 'default (thesis initial)'}; climber: {c.halvings + 1} step sizes "
+          f"(2pi/{2 ** c.halvings} smallest), {c.passes} pass(es) per level")
+    print(f"kernel     {k_rate:12,.0f} frames/s   ({len(t)} frames, {args.regime}, one core)")
+    print(f"reference  {r_rate:12,.1f} frames/s   ({n} frames)")
+    print(f"ratio      {k_rate / r_rate:12,.0f} x      (largest angle difference on the shared frames: {same:.1e} rad)")
+    print(f"simulator  {s_rate:12,.0f} frames/s   ({s_frames} frames)")
+
+
+if __name__ == "__main__":
+    main()

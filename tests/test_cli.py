@@ -1,0 +1,72 @@
+"""The simulate / estimate / evaluate commands, as a user runs them."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from evo.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_simulate_estimate_pipeline(tmp_path, capsys):
+    frames = tmp_path / "f.parquet"
+    assert main(["simulate", "--regime", "slow", "--seed", "3", "--duration", "4", "--idle-noise", "1", "-o", str(frames)]) == 0
+    df = pd.read_parquet(frames)
+    assert len(df) == 134 and {"t", "a1", "dda7", "r3z", "c1x", "o2y"} <= set(df.columns)
+    out = tmp_path / "est.csv"
+    assert main(["estimate", str(frames), "--config", str(ROOT / "runs/handset/static_smooth.toml"), "-o", str(out)]) == 0
+    est = pd.read_csv(out)
+    assert list(est.columns) == ["t", "a1", "a2", "a3", "a4", "a5", "a6", "a7"] and len(est) == 134
+    text = capsys.readouterr().out
+    assert "positions" in text and "mae" in text
+
+
+def test_evaluate_prints_every_regime_and_both_baselines(capsys, tmp_path):
+    out = tmp_path / "table.md"
+    code = main(["evaluate", "--config", str(ROOT / "runs/handset/thesis_initial.toml"), "--regimes", "slow,fast",
+                 "--count", "1", "--duration", "4", "-o", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    for needle in ("== train / slow", "== train / fast", "thesis_initial mae", "zeros mse", "gravity mae", "tip", "a7"):
+        assert needle in text
+    assert out.read_text().count("thesis_initial") == 2 * 12
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["estimate", "missing.parquet", "--config", "runs/handset/base.toml", "-o", "x.csv"], "missing.parquet: no such file"),
+    (["evaluate", "--config", "nothere.toml"], "nothere.toml: no such config file"),
+    (["evaluate", "--config", "runs/handset/base.toml", "--regimes", "warp"], "unknown regime 'warp'"),
+    (["evaluate", "--baseline", "zeros", "--scenarios", "moon"], "unknown scenario set 'moon'"),
+    (["simulate", "--duration", "-3", "-o", "x.csv"], "duration must be"),
+    (["simulate", "-o", "x.txt"], "must end in .parquet or .csv"),
+])
+def test_user_errors_are_one_line_without_traceback(argv, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    proc = subprocess.run([sys.executable, "-m", "evo.cli", *argv], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 2
+    assert message in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_bad_config_file_names_the_key(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text((ROOT / "runs/handset/base.toml").read_text().replace("[static]\n", "[static]\nshine = 1\n"))
+    proc = subprocess.run([sys.executable, "-m", "evo.cli", "evaluate", "--config", str(bad)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "[static] unknown key 'shine'" in proc.stderr and str(bad) in proc.stderr
+
+
+def test_bad_flags_and_help():
+    proc = subprocess.run([sys.executable, "-m", "evo.cli", "simulate", "--regime", "warp", "-o", "x.csv"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "invalid choice" in proc.stderr
+    for cmd in ("simulate", "estimate", "evaluate"):
+        h = subprocess.run([sys.executable, "-m", "evo.cli", cmd, "--help"], capture_output=True, text=True)
+        assert h.returncode == 0 and "Example:" in h.stdout
