@@ -11,7 +11,9 @@ angle changes. The chain is split where angles enter it:
     sensor-frame gravity, outside in:  G1 = J1^T z, G2 = J2^T G1, G3 = W3^T J3^T G2
 
 and every term keeps its per-sensor or per-angle parts, summed in the reference's order.
-A candidate is built in a second copy of the state; taking it swaps the copies.
+A candidate is built in a second copy of the state; taking it swaps the copies, and
+before the next candidate only what the last move wrote is copied back (a tail of the
+state: the layout puts each sensor block after the ones before it in the chain).
 
 State layout (one float64 row per copy): see the offsets below.
 """
@@ -26,13 +28,19 @@ import numpy as np
 from evo.arm.sensor import G
 from evo.estimator.model import MIN_READING, TIE_RTOL, Params
 
-# Offsets into a state row.
+# Offsets into a state row: per-angle scalars first, then one block per sensor, ordered
+# so that what a move of angle i can change is the scalars of i plus one tail [BLOCK_LO, end).
 X_, C_, S_, CT_, ST_ = 0, 7, 14, 21, 22
-H_, F2_, H2_, L_ = 23, 26, 29, 32          # L: 3 sensors x 3
-G1_, G2_, G3_ = 41, 44, 47
-STAT_, DYN_ = 50, 53                        # per-sensor parts
-DOM_, SM0_, SM1_ = 56, 63, 70               # per-angle parts
+DOM_, SM0_, SM1_ = 23, 30, 37               # per-angle parts of domain, smooth0, smooth1
+L1_, G1_, STAT1_, DYN1_ = 44, 47, 50, 51    # sensor 1: position, O^T z, static and dynamic parts
+F2_, L2_, G2_, STAT2_, DYN2_ = 52, 55, 58, 61, 62
+H_, H2_, L3_, G3_, STAT3_, DYN3_ = 63, 66, 69, 72, 75, 76
 NSTATE = 77
+L_OFF = (L1_, L2_, L3_)
+G_OFF = (G1_, G2_, G3_)
+STAT_OFF = (STAT1_, STAT2_, STAT3_)
+DYN_OFF = (DYN1_, DYN2_, DYN3_)
+BLOCK_LO = (L1_, F2_, H_)                    # first field of each sensor's block
 
 # Frame context: unit readings, readings, previous readings, L(p0), v0, cos/sin of p0.
 U_, O_, OP_, L0_, V0_, PC_, PS_, PCT_, PST_ = 0, 9, 18, 27, 36, 45, 52, 59, 60
@@ -98,7 +106,7 @@ def _elbow(st, mounts, l1, fore):
 def _shoulder(st, n, v0, v1, v2):
     v = _ry(st[CT_], st[ST_], v0, v1, v2)
     v = _rx(st[C_ + 1], st[S_ + 1], v[0], v[1], v[2])
-    _put(st, L_ + 3 * n, _ry(st[C_], st[S_], v[0], v[1], v[2]))
+    _put(st, L_OFF[n], _ry(st[C_], st[S_], v[0], v[1], v[2]))
 
 
 @_inline
@@ -153,11 +161,11 @@ def _angle_parts(st, i, ctx_p0, ctx_p1, comp, lower, upper, use_hist):
 @_inline
 def _sensor_parts(st, n, ctx, comp, active, use_hist, dt0, den, centred):
     if active[0]:
-        g = G1_ + 3 * n
+        g = G_OFF[n]
         u = U_ + 3 * n
-        st[STAT_ + n] = comp[0, n] * _norm3(ctx[u] - st[g], ctx[u + 1] - st[g + 1], ctx[u + 2] - st[g + 2])
+        st[STAT_OFF[n]] = comp[0, n] * _norm3(ctx[u] - st[g], ctx[u + 1] - st[g + 1], ctx[u + 2] - st[g + 2])
     if use_hist and active[4]:
-        lo = L_ + 3 * n
+        lo = L_OFF[n]
         q = L0_ + 3 * n
         r = V0_ + 3 * n
         a0 = ((st[lo] - ctx[q]) / dt0 - ctx[r]) / den
@@ -170,7 +178,7 @@ def _sensor_parts(st, n, ctx, comp, active, use_hist, dt0, den, centred):
         else:
             v = _to_sensor(n, a0, a1, a2, st, C_, S_, st[CT_], st[ST_])
             ob = O_ + 3 * n
-        st[DYN_ + n] = comp[4, n] * _norm3(v[0] - ctx[ob], v[1] - ctx[ob + 1], v[2] - ctx[ob + 2])
+        st[DYN_OFF[n]] = comp[4, n] * _norm3(v[0] - ctx[ob], v[1] - ctx[ob + 1], v[2] - ctx[ob + 2])
 
 
 @_inline
@@ -188,8 +196,9 @@ def _total(st, weight, expo, active, use_hist):
     total = 0.0
     if active[0]:
         e = 0.0
-        for n in range(3):
-            e += st[STAT_ + n]
+        e += st[STAT1_]
+        e += st[STAT2_]
+        e += st[STAT3_]
         total += weight[0] * power(e, expo[0])
     if active[1]:
         e = 0.0
@@ -210,8 +219,9 @@ def _total(st, weight, expo, active, use_hist):
         total += weight[3] * power(e, expo[3])
     if active[4]:
         e = 0.0
-        for n in range(3):
-            e += st[DYN_ + n]
+        e += st[DYN1_]
+        e += st[DYN2_]
+        e += st[DYN3_]
         total += weight[4] * power(e, expo[4])
     return total
 
@@ -253,6 +263,23 @@ def _update(st, i, ctx, p0, p1, comp, active, lower, upper, mounts, l1, l2, use_
 
 
 @_inline
+def _sync(dst, src, i):
+    """Copy into dst what a move of angle i may have written: i's scalars and the tail of
+    the state from the first sensor block i feeds."""
+    dst[X_ + i] = src[X_ + i]
+    dst[C_ + i] = src[C_ + i]
+    dst[S_ + i] = src[S_ + i]
+    dst[CT_] = src[CT_]
+    dst[ST_] = src[ST_]
+    dst[DOM_ + i] = src[DOM_ + i]
+    dst[SM0_ + i] = src[SM0_ + i]
+    dst[SM1_ + i] = src[SM1_ + i]
+    lo = BLOCK_LO[0] if i <= 2 else (BLOCK_LO[1] if i == 3 else BLOCK_LO[2])
+    for j in range(lo, NSTATE):
+        dst[j] = src[j]
+
+
+@_inline
 def _positions(x, mounts, l1, l2, out, st):
     """Sensor positions of pose x into out (9,), through a scratch state row."""
     for j in range(7):
@@ -267,8 +294,9 @@ def _positions(x, mounts, l1, l2, out, st):
     _shoulder(st, 0, mounts[0, 0], mounts[0, 1], mounts[0, 2])
     _shoulder(st, 1, st[F2_], st[F2_ + 1], st[F2_ + 2])
     _shoulder(st, 2, st[H2_], st[H2_ + 1], st[H2_ + 2])
-    for j in range(9):
-        out[j] = st[L_ + j]
+    for n in range(3):
+        for j in range(3):
+            out[3 * n + j] = st[L_OFF[n] + j]
 
 
 @_jit
@@ -325,6 +353,9 @@ def run_frames(t, obs, weight, expo, comp, active, lower, upper, mounts, l1, l2,
             cur[X_ + j] = xstart[j]
         _update(cur, -1, ctx, p0, p1, comp, active, lower, upper, mounts, l1, l2, use_hist,
                 dt0, den, centred)
+        for j in range(NSTATE):
+            cand[j] = cur[j]
+        dirty = 0  # cand differs from cur at most in what a move of angle `dirty` writes
         e = _total(cur, weight, expo, active, use_hist)
         step = first_step
         for _level in range(halvings + 1):
@@ -332,12 +363,12 @@ def run_frames(t, obs, weight, expo, comp, active, lower, upper, mounts, l1, l2,
                 improved = False
                 for i in range(7):
                     for sgn in (1.0, -1.0):
-                        for j in range(NSTATE):
-                            cand[j] = cur[j]
+                        _sync(cand, cur, dirty)
                         cand[X_ + i] = cur[X_ + i] + sgn * step
                         _update(cand, i, ctx, p0, p1, comp, active, lower, upper, mounts, l1, l2,
                                 use_hist, dt0, den, centred)
                         ec = _total(cand, weight, expo, active, use_hist)
+                        dirty = i
                         if ec < e - TIE_RTOL * e:
                             cur, cand = cand, cur
                             e = ec
