@@ -1,18 +1,20 @@
 """``evo evaluate``: every metric of configurations and baselines over named scenario sets
-(SPEC §6)."""
+(SPEC §6). The "mocap" set (real motion-capture clips, :mod:`evo.mocap`) is evaluated
+once, not per regime, and reported per clip and arm as well as pooled."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from evo.cli.common import check_output, read_config, write_table
 from evo.errors import ScenarioError
-from evo.estimator.estimator import BASELINES
-from evo.fitness.fitness import Fitness, FitnessResult, Objective
-from evo.fitness.metrics import QUANTITIES, UNITS
+from evo.estimator.estimator import BASELINES, Estimator, estimate_baseline
+from evo.fitness.fitness import Fitness, FitnessResult, Objective, score_estimates
+from evo.fitness.metrics import QUANTITIES, UNITS, ErrorSums, error_sums
 from evo.fitness.scenario import REGIMES
 from evo.fitness.scenarios import SETS, scenario_set
 
@@ -36,6 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenarios", default="train", metavar="SET", help=f"scenario set: {', '.join(SETS)} (default: train)")
     p.add_argument("--count", type=int, default=3, help="scenarios per regime and variant (default: 3)")
     p.add_argument("--duration", type=float, default=60.0, metavar="S", help="seconds per scenario (default: 60)")
+    p.add_argument("--mocap-dir", default=None, metavar="DIR",
+                   help="mocap set only: the folder of .bvh clips (default: the clips shipped in evo/data/mocap)")
     p.add_argument("--objective", default="positions_mae", help="the score line's objective (default: positions_mae)")
     p.add_argument("-o", "--output", metavar="FILE", help="also write the long table (.csv, .parquet or .md)")
     p.set_defaults(run=run)
@@ -67,10 +71,59 @@ def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str
     return pd.DataFrame(rows), results
 
 
+def evaluate_mocap(estimators: dict[str, object], folder: str | None,
+                   objective: Objective) -> tuple[pd.DataFrame, dict[str, FitnessResult], list]:
+    """Score each estimator on every clip and arm of the mocap set: one row per clip (and
+    "pooled") per estimator and quantity."""
+    scenarios = [spec.simulate() for spec in scenario_set("mocap", folder=folder)]
+    rows, results = [], {}
+    for name, est in estimators.items():
+        estimates = [estimate_baseline(est, sc.frames.t, sc.frames.observed, sc.geometry) if isinstance(est, str)
+                     else Estimator(est, sc.geometry).run(sc.frames.t, sc.frames.observed) for sc in scenarios]
+        results[name] = score_estimates(scenarios, estimates, objective, "pooled")
+        per = [(sc.spec.label, error_sums(sc.frames.angles, e, sc.geometry)) for sc, e in zip(scenarios, estimates)]
+        total = sum((s for _, s in per), start=ErrorSums(np.zeros(len(QUANTITIES)), np.zeros(len(QUANTITIES)), 0))
+        for label, sums in [*per, ("pooled", total)]:
+            for q in QUANTITIES:
+                rows.append({"set": "mocap", "regime": label, "estimator": name, "quantity": q,
+                             "mae": sums.value(q, "mae"), "mse": sums.value(q, "mse"), "unit": UNITS[q]})
+    return pd.DataFrame(rows), results, scenarios
+
+
+def _print_part(table: pd.DataFrame, key: str, estimators: dict[str, object]) -> None:
+    part = table[table.regime == key].pivot(index="quantity", columns="estimator", values=["mae", "mse"])
+    part = part.reindex(QUANTITIES).swaplevel(axis=1).sort_index(axis=1, level=0, sort_remaining=False)
+    part = part[[(e, s) for e in estimators for s in ("mae", "mse")]]
+    part.columns = [f"{e} {s}" for e, s in part.columns]
+    print(part.to_string())
+
+
+def run_mocap(args: argparse.Namespace, estimators: dict[str, object], objective: Objective, out) -> int:
+    table, results, scenarios = evaluate_mocap(estimators, args.mocap_dir, objective)
+    with pd.option_context("display.float_format", "{:.4f}".format, "display.width", 200,
+                           "display.max_columns", 100):
+        for sc in scenarios:
+            label = sc.spec.label
+            print(f"\n== mocap / {label}: {len(sc)} frames, {sc.frames.t[-1]:.2f} s ==")
+            _print_part(table, label, estimators)
+            scores = ", ".join(f"{e} {results[e].scenarios[label]:.4f}" for e in estimators)
+            print(f"{objective.name}: {scores}")
+        frames = sum(len(sc) for sc in scenarios)
+        print(f"\n== mocap / pooled: {len(scenarios)} clip arms, {frames} frames ==")
+        _print_part(table, "pooled", estimators)
+        print(f"{objective.name}: " + ", ".join(f"{e} {results[e].score:.4f}" for e in estimators))
+    if out:
+        write_table(table.set_index(["set", "regime", "estimator", "quantity"]), out)
+        print(f"\nwrote {len(table)} rows to {out}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     out = check_output(args.output, (".csv", ".parquet", ".md"))
     if args.scenarios not in SETS:
         raise ScenarioError(f"unknown scenario set {args.scenarios!r}; known: {', '.join(SETS)}")
+    if args.mocap_dir is not None and args.scenarios != "mocap":
+        raise ScenarioError("--mocap-dir applies only to --scenarios mocap")
     regimes = _regimes(args.regimes)
     objective = Objective.parse(args.objective)
     estimators: dict[str, object] = {}
@@ -84,17 +137,15 @@ def run(args: argparse.Namespace) -> int:
         estimators[b] = b
     if not estimators:
         raise ScenarioError("nothing to evaluate: give --config and/or --baseline")
+    if args.scenarios == "mocap":
+        return run_mocap(args, estimators, objective, out)
     table, results = evaluate_all(estimators, args.scenarios, regimes, args.count, args.duration, objective)
     with pd.option_context("display.float_format", "{:.4f}".format, "display.width", 200,
                            "display.max_columns", 100):
         for regime in regimes:
-            part = table[table.regime == regime].pivot(index="quantity", columns="estimator", values=["mae", "mse"])
-            part = part.reindex(QUANTITIES).swaplevel(axis=1).sort_index(axis=1, level=0, sort_remaining=False)
-            part = part[[(e, s) for e in estimators for s in ("mae", "mse")]]
-            part.columns = [f"{e} {s}" for e, s in part.columns]
             n = len(scenario_set(args.scenarios, regime, count=args.count, duration=args.duration))
             print(f"\n== {args.scenarios} / {regime}: {n} scenarios of {args.duration:g} s ==")
-            print(part.to_string())
+            _print_part(table, regime, estimators)
             scores = ", ".join(f"{e} {results[regime][e].score:.4f}" for e in estimators)
             print(f"{objective.name}: {scores}")
     if out:

@@ -6,7 +6,7 @@ import argparse
 
 from evo.cli.common import add_geometry_args, add_scenario_args, check_output, spec_from_args
 from evo.fitness.frames import write_frames
-from evo.fitness.scenario import simulate
+from evo.fitness.scenario import NoiseSpec, simulate
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,16 +16,47 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "and WiiMote 8-bit readings, and write one row per frame: t, true angles a1..a7 with "
                     "their derivatives da*/dda*, exact readings r<sensor><axis> (m/s²), counts c*, and "
                     "the readings the estimator sees, o*.",
-        epilog="Example: evo simulate --regime slow --seed 3 --duration 30 -o slow.parquet",
+        epilog="Examples: evo simulate --regime slow --seed 3 --duration 30 -o slow.parquet; "
+               "evo simulate --mocap cmu_02_09_swordplay --arm right --start 1 --end 5 -o sword.parquet",
     )
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="frames file to write (.parquet or .csv)")
     add_scenario_args(p)
     add_geometry_args(p)
+    m = p.add_argument_group("motion capture (instead of generated motion; see docs/mocap.md)")
+    m.add_argument("--mocap", metavar="FILE",
+                   help="a .bvh clip, or the name of a shipped clip (e.g. cmu_02_09_swordplay): its arm's motion "
+                        "replaces the generated one; --regime, --movement-time, --duration and the arm options "
+                        "do not apply (the clip's own bone lengths are used); dt, jitter, seed and noise do")
+    m.add_argument("--arm", choices=("left", "right"), default="right",
+                   help="which arm of the clip (default: right; either is expressed as a left arm)")
+    m.add_argument("--start", type=float, default=None, metavar="S", help="window start in seconds (default: clip start)")
+    m.add_argument("--end", type=float, default=None, metavar="S", help="window end in seconds (default: clip end)")
+    m.add_argument("--smoothing", type=float, default=None, metavar="HZ",
+                   help="the angle splines' half-gain frequency in Hz (default: 6)")
     p.set_defaults(run=run)
+
+
+def mocap_spec_from_args(args: argparse.Namespace):
+    """A :class:`evo.mocap.scenario.MocapSpec` from the --mocap options and the shared ones."""
+    from evo.mocap.scenario import DEFAULT_SMOOTHING, MocapSpec
+
+    noise = NoiseSpec(quantise=not args.no_quantise, idle_noise=args.idle_noise, zero_offset=args.zero_offset,
+                      mount_shift=args.mount_shift, mount_tilt=args.mount_tilt)
+    smoothing = DEFAULT_SMOOTHING if args.smoothing is None else args.smoothing
+    return MocapSpec(clip=args.mocap, arm=args.arm, start=args.start, end=args.end, dt=args.dt,
+                     jitter=args.jitter, seed=args.seed, noise=noise, smoothing=smoothing)
 
 
 def run(args: argparse.Namespace) -> int:
     out = check_output(args.output, (".parquet", ".csv"))
+    if args.mocap is not None:
+        spec = mocap_spec_from_args(args)
+        scenario = spec.simulate()
+        write_frames(scenario.frames, out)
+        g = scenario.geometry
+        print(f"wrote {len(scenario)} frames ({spec.duration:.3g} s of {spec.path.name}, {spec.arm} arm as a left "
+              f"arm, upper arm {g.upper_arm:.3f} m, forearm {g.forearm:.3f} m) to {out}")
+        return 0
     spec = spec_from_args(args)
     scenario = simulate(spec)
     write_frames(scenario.frames, out)

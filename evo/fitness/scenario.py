@@ -144,11 +144,11 @@ class Scenario:
         return len(self.frames)
 
 
-def _streams(seed: int) -> list[np.random.Generator]:
+def streams(seed: int) -> list[np.random.Generator]:
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
 
 
-def _misplace(geometry: ArmGeometry, noise: NoiseSpec, rng: np.random.Generator) -> ArmGeometry:
+def misplace(geometry: ArmGeometry, noise: NoiseSpec, rng: np.random.Generator) -> ArmGeometry:
     shift = rng.normal(0.0, 1.0, size=(3, 3)) * noise.mount_shift
     tilt = rng.normal(0.0, 1.0, size=(3, 3)) * noise.mount_tilt
     mounts = [tuple(np.asarray(m) + d) for m, d in zip(geometry.mounts, shift)]
@@ -215,10 +215,10 @@ def _sense_chunks(t, motion, true_geometry, noise, unit_rng, sample_rng) -> Fram
 
 def simulate(spec: ScenarioSpec) -> Scenario:
     """Simulate a scenario: a pure function of ``spec``."""
-    motion_rng, time_rng, unit_rng, sample_rng, mount_rng = _streams(spec.seed)
+    motion_rng, time_rng, unit_rng, sample_rng, mount_rng = streams(spec.seed)
     plan = plan_movements(motion_rng, spec.geometry.limits, spec.duration, spec.t_range)
     t = frame_times(spec, time_rng)
-    true_geometry = _misplace(spec.geometry, spec.noise, mount_rng)
+    true_geometry = misplace(spec.geometry, spec.noise, mount_rng)
     frames = _sense_chunks(t, lambda sl: evaluate_plan(plan, t[sl]), true_geometry, spec.noise,
                            unit_rng, sample_rng)
     return Scenario(spec=spec, frames=frames, geometry=spec.geometry.nominal())

@@ -4,7 +4,9 @@ optimal algorithm settings", "Experimental results"; SPEC §4, §6).
 Training and held-out sets are disjoint by construction: their seeds come from disjoint
 ranges, and the held-out set adds variants the training set never has (other noise,
 misplaced mounts, other arm sizes). "sweep" holds fixed-T scenarios for error-against-
-movement-time curves (thesis Appendix A).
+movement-time curves (thesis Appendix A). "mocap" holds one scenario per arm of every
+real motion-capture clip (.bvh) in a folder, by default the clips shipped in
+``evo/data/mocap`` (:mod:`evo.mocap`); its regime, count and duration do not apply.
 """
 
 from __future__ import annotations
@@ -15,15 +17,17 @@ from evo.arm.geometry import DEFAULT_GEOMETRY
 from evo.errors import ScenarioError
 from evo.fitness.scenario import REGIMES, NoiseSpec, ScenarioSpec
 
-#: Seed ranges: train [10_000, 20_000), held-out [90_000, 100_000), sweep [50_000, 60_000).
-TRAIN_SEED, HELDOUT_SEED, SWEEP_SEED = 10_000, 90_000, 50_000
+#: Seed ranges: train [10_000, 20_000), held-out [90_000, 100_000), sweep [50_000, 60_000),
+#: mocap [70_000, 80_000) (70_000 + 2 · clip index + arm index, left 0 / right 1; the mocap
+#: seeds drive sensor noise and timing only, the motion is the clip's).
+TRAIN_SEED, HELDOUT_SEED, SWEEP_SEED, MOCAP_SEED = 10_000, 90_000, 50_000, 70_000
 #: The noise a training scenario has: 8-bit counts and the idle jitter the thesis saw.
 TRAIN_NOISE = NoiseSpec(quantise=True, idle_noise=0.7)
 #: Held-out noise: stronger idle noise, unit zero offsets and misplaced mounts.
 HELDOUT_NOISE = NoiseSpec(quantise=True, idle_noise=1.0, zero_offset=2.0, mount_shift=0.01, mount_tilt=0.03)
 SWEEP_TIMES: tuple[float, ...] = (0.25, 0.375, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0)
 
-SETS: tuple[str, ...] = ("train", "heldout", "sweep")
+SETS: tuple[str, ...] = ("train", "heldout", "sweep", "mocap")
 
 
 def _regime_index(regime: str) -> int:
@@ -33,16 +37,24 @@ def _regime_index(regime: str) -> int:
 
 
 def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float = 60.0,
-                 dt: float = 0.03) -> list[ScenarioSpec]:
+                 dt: float = 0.03, folder: str | None = None) -> list[ScenarioSpec]:
     """The specs of a named set for one regime.
 
     Args:
-        name: "train", "heldout" or "sweep" (sweep ignores ``regime``).
+        name: "train", "heldout", "sweep" or "mocap" (sweep and mocap ignore ``regime``;
+            mocap also ``count`` and ``duration``: every clip is used whole).
         regime: a name in :data:`REGIMES`.
         count: scenarios per regime (train), or per variant (held-out), or per T (sweep).
         duration: seconds per scenario.
         dt: frame interval.
+        folder: mocap only: the folder of .bvh clips (default: the shipped clips).
     """
+    if name == "mocap":
+        from evo.mocap.scenario import MocapSpec, shipped_clips  # lazy: evo.mocap imports this package
+
+        return [MocapSpec(clip=str(path), arm=arm, dt=dt, seed=MOCAP_SEED + 2 * i + j, noise=TRAIN_NOISE,
+                          name=f"mocap-{path.stem}-{arm}")
+                for i, path in enumerate(shipped_clips(folder)) for j, arm in enumerate(("left", "right"))]
     if count < 1:
         raise ScenarioError(f"count must be at least 1, got {count}")
     if name == "train":
