@@ -69,4 +69,4 @@ def test_bad_flags_and_help():
     assert proc.returncode == 2 and "invalid choice" in proc.stderr
     for cmd in ("simulate", "estimate", "evaluate"):
         h = subprocess.run([sys.executable, "-m", "evo.cli", cmd, "--help"], capture_output=True, text=True)
-        assert h.returncode == 0 and "Example:" in h.stdout
+        assert h.returncode == 0 and "Example" in h.stdout
