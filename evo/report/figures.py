@@ -1,0 +1,239 @@
+"""The report's figures, as PNG files (thesis: Appendix A "Raw results from the simulations",
+Appendix B "Cumulative error distributions"; SPEC §6).
+
+- fitness over generations of a run (best, mean and best so far per generation);
+- error against movement time T (the thesis's Appendix A plot): one line per contender,
+  baselines included, for the mean end-point error and the tip error;
+- per-angle histograms of the signed wrapped angle errors and cumulative distributions of the
+  end-point errors (the thesis's Appendix B), on one set and regime.
+
+The numbers behind each plot come from small pure functions (:func:`error_vs_t_points`,
+:func:`cdf_points`, :func:`histogram_counts`) so that they can be tested apart from the drawing.
+Files are written through a temporary file and a rename.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import matplotlib
+import matplotlib.ticker
+
+matplotlib.use("Agg")  # files only, no display
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from evo.arm.geometry import ANGLE_NAMES, END_POINT_NAMES  # noqa: E402
+from evo.errors import ConfigError  # noqa: E402
+from evo.fitness.metrics import UNITS  # noqa: E402
+from evo.report.compare import Errors  # noqa: E402
+from evo.report.hypotheses import ZEROS, best_estimator, crossings  # noqa: E402
+
+HISTORY_COLUMNS: tuple[str, ...] = ("generation", "best", "mean", "best_so_far")
+#: Number of histogram bins over (-π, π].
+ANGLE_BINS = 72
+
+
+def metric_label(metric: str) -> str:
+    """"positions_mae" -> "positions mean abs. error (m)"; mse gets squared units."""
+    quantity, _, stat = metric.rpartition("_")
+    unit = UNITS.get(quantity, "")
+    what = {"mae": "mean abs. error", "mse": "mean sq. error"}.get(stat, stat)
+    name = {"positions": "end-point", "angles": "angle"}.get(quantity, quantity)
+    unit = f"{unit}²" if stat == "mse" and unit else unit
+    return f"{name} {what} ({unit})" if unit else f"{name} {what}"
+
+
+def save_png(fig: plt.Figure, path: Path) -> Path:
+    """Save a figure as PNG through a temporary file in the same folder and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; a figure is for reading
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------- fitness over generations
+
+def read_history(path: Path) -> pd.DataFrame:
+    """A run's history.csv, checked for the columns the figure needs."""
+    path = Path(path)
+    try:
+        df = pd.read_csv(path)
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise ConfigError(f"{path}: cannot read the run history ({exc})") from None
+    missing = [c for c in HISTORY_COLUMNS if c not in df.columns]
+    if missing:
+        raise ConfigError(f"{path}: the run history has no column {', '.join(missing)}")
+    return df
+
+
+def plot_history(history: pd.DataFrame, name: str, objective: str, path: Path) -> Path:
+    """Best, mean and best-so-far fitness against generation (lower is better)."""
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    g = history["generation"]
+    ax.plot(g, history["mean"], color="tab:gray", lw=1.2, label="population mean")
+    if "median" in history:
+        ax.plot(g, history["median"], color="tab:gray", lw=0.8, ls=":", label="population median")
+    ax.plot(g, history["best"], color="tab:blue", lw=1.2, marker="o", ms=3, label="generation best")
+    ax.plot(g, history["best_so_far"], color="tab:red", lw=2, drawstyle="steps-post", label="best so far")
+    ax.set_xlabel("generation")
+    ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    ax.set_ylabel(f"fitness: {metric_label(objective)}")
+    ax.set_title(f"Fitness over generations: {name}")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    return save_png(fig, path)
+
+
+# ---------------------------------------------------------------- error against movement time
+
+def error_vs_t_points(sweep: pd.DataFrame, metric: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per contender (in table order): movement times T ascending and the metric at each T."""
+    out = {}
+    for name in dict.fromkeys(sweep["contender"]):
+        part = sweep[sweep["contender"] == name].sort_values("T")
+        out[name] = (part["T"].to_numpy(float), part[metric].to_numpy(float))
+    return out
+
+
+def _styles(kinds: Mapping[str, str]) -> dict[str, dict]:
+    """Baselines black (zeros dashed, gravity dotted), hand-set thin colours, evolved/configs thick."""
+    colours = plt.get_cmap("tab10").colors + plt.get_cmap("Dark2").colors
+    out, i = {}, 0
+    for name, kind in kinds.items():
+        if kind == "baseline":
+            out[name] = dict(color="black", lw=2, ls="--" if name == "zeros" else ":")
+        else:
+            out[name] = dict(color=colours[i % len(colours)], lw=2.6 if kind in ("evolved", "config") else 1.3,
+                             ls="-", marker="o" if kind in ("evolved", "config") else None, ms=4)
+            i += 1
+    return out
+
+
+def _kinds(table: pd.DataFrame) -> dict[str, str]:
+    return dict(zip(table["contender"], table["kind"]))
+
+
+def plot_error_vs_t(sweep: pd.DataFrame, path: Path,
+                    metrics: Sequence[str] = ("positions_mae", "tip_mae")) -> Path:
+    """The thesis's Appendix A plot: error against fixed movement time, one panel per metric."""
+    kinds = _kinds(sweep)
+    styles = _styles(kinds)
+    best = best_estimator(sweep) if (sweep["kind"] != "baseline").any() else None
+    fig, axes = plt.subplots(1, len(metrics), figsize=(6.2 * len(metrics), 4.8), squeeze=False)
+    for ax, metric in zip(axes[0], metrics):
+        points = error_vs_t_points(sweep, metric)
+        for name, (T, y) in points.items():
+            ax.plot(T, y, label=f"{name} ({kinds[name]})" if kinds[name] != "handset" else name, **styles[name])
+        if best is not None and ZEROS in points:
+            # Where the best estimator (by the objective) crosses the zeros answer (hypothesis H1).
+            (T, y), (_, z) = points[best], points[ZEROS]
+            for c in crossings(T, y - z):
+                ax.axvline(c, color="tab:red", lw=0.9, ls="-.", alpha=0.7)
+                ax.annotate(f"{best} = zeros\nat T ≈ {c:.2f} s", (c, 1), xycoords=("data", "axes fraction"),
+                            xytext=(3, -4), textcoords="offset points", va="top", fontsize=7, color="tab:red")
+        ax.set_xlabel("movement time T (s)")
+        ax.set_ylabel(metric_label(metric))
+        ax.set_title(metric_label(metric).split(" (")[0])
+        ax.grid(alpha=0.3)
+        ax.set_xlim(left=0)
+    first = sweep.iloc[0]
+    fig.suptitle(f"Error against movement time (sweep set: {first['scenarios']} scenario(s), "
+                 f"{first['frames']} frames per T)")
+    axes[0][-1].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, title="contender")
+    return save_png(fig, path)
+
+
+# ---------------------------------------------------------------- error distributions
+
+def histogram_counts(values: np.ndarray, bins: int = ANGLE_BINS) -> tuple[np.ndarray, np.ndarray]:
+    """Fraction of frames in each of ``bins`` equal bins over [-π, π]; returns (edges, fractions)."""
+    edges = np.linspace(-np.pi, np.pi, bins + 1)
+    counts, _ = np.histogram(values, bins=edges)
+    return edges, counts / max(len(values), 1)
+
+
+def cdf_points(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The empirical cumulative distribution: sorted values and the fraction of values <= each."""
+    x = np.sort(np.asarray(values, dtype=float))
+    return x, np.arange(1, len(x) + 1) / max(len(x), 1)
+
+
+def pick_for_distributions(table: pd.DataFrame, where: tuple[str, str], start: str = "thesis_initial",
+                           limit: int = 8) -> list[str]:
+    """Who is drawn in the distribution figures (all of them would be unreadable): both
+    baselines, the starting configuration, the best hand-set configuration on ``where`` and
+    every evolved run or config (up to ``limit`` names in all)."""
+    t = table[(table["set"] == where[0]) & (table["regime"] == where[1])]
+    names = list(t.loc[t["kind"] == "baseline", "contender"])
+    hand = t[t["kind"] == "handset"]
+    if start in set(hand["contender"]):
+        names.append(start)
+    if len(hand):
+        names.append(hand.loc[hand["score"].idxmin(), "contender"])
+    names += list(t.loc[t["kind"].isin(["evolved", "config"]), "contender"])
+    return list(dict.fromkeys(names))[:limit]
+
+
+def plot_angle_histograms(errors: Mapping[str, Errors], kinds: Mapping[str, str], where: str,
+                          path: Path) -> Path:
+    """One panel per angle a1..a7: the distribution of estimate minus truth (wrapped, rad)."""
+    styles = _styles({n: kinds[n] for n in errors})
+    fig, axes = plt.subplots(2, 4, figsize=(15, 7), sharex=True)
+    flat = axes.ravel()
+    for j, angle in enumerate(ANGLE_NAMES):
+        ax = flat[j]
+        for name, e in errors.items():
+            edges, frac = histogram_counts(e.angles[:, j])
+            st = styles[name]
+            ax.stairs(frac, edges, color=st["color"], lw=min(st["lw"], 2.0), ls=st["ls"], label=name)
+        ax.set_title(f"angle {angle}")
+        ax.set_xlim(-np.pi, np.pi)
+        ax.set_xticks([-np.pi, -np.pi / 2, 0, np.pi / 2, np.pi], ["−π", "−π/2", "0", "π/2", "π"])
+        ax.grid(alpha=0.3)
+        if j % 4 == 0:
+            ax.set_ylabel("fraction of frames per bin")
+        if j >= 3:
+            ax.set_xlabel("estimate − truth, wrapped (rad)")
+            ax.xaxis.set_tick_params(labelbottom=True)
+    handles, labels = flat[0].get_legend_handles_labels()
+    flat[7].axis("off")
+    flat[7].legend(handles, labels, loc="center", fontsize=9, title="contender")
+    fig.suptitle(f"Angle error distributions ({where}; bin width {360 / ANGLE_BINS:g}°)")
+    return save_png(fig, path)
+
+
+def plot_end_cdfs(errors: Mapping[str, Errors], kinds: Mapping[str, str], where: str, path: Path) -> Path:
+    """Cumulative distributions of the elbow, wrist and tip distance errors."""
+    styles = _styles({n: kinds[n] for n in errors})
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), sharey=True)
+    for j, end in enumerate(END_POINT_NAMES):
+        ax = axes[j]
+        for name, e in errors.items():
+            x, y = cdf_points(e.ends[:, j])
+            st = styles[name]
+            ax.plot(x, y, color=st["color"], lw=min(st["lw"], 2.2), ls=st["ls"], label=name)
+        ax.set_title(f"{end} position error")
+        ax.set_xlabel(f"distance from the true {end} (m)")
+        ax.set_xlim(left=0)
+        ax.set_ylim(0, 1)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("fraction of frames with error ≤ x")
+    axes[-1].legend(loc="lower right", fontsize=8, title="contender")
+    fig.suptitle(f"Cumulative end-point error distributions ({where})")
+    return save_png(fig, path)

@@ -1,0 +1,105 @@
+"""The Markdown of a comparison: the tidy table (``compare.md``) and the report
+(``report.md``) with the command, date, version, scenario sets, tables, figures and the
+hypotheses (thesis: "Experimental results"; SPEC §6). Pure functions from a
+:class:`evo.report.compare.Comparison` to text; writing files is the CLI's job.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import pandas as pd
+
+from evo.report.compare import ID_COLUMNS, Comparison, score_pivot
+from evo.report.hypotheses import hypotheses_markdown, primary_set
+
+#: The metrics shown per regime in the report (all of them are in compare.csv).
+KEY_METRICS: tuple[str, ...] = ("positions_mae", "elbow_mae", "wrist_mae", "tip_mae", "angles_mae", "positions_mse")
+
+
+def table_markdown(table: pd.DataFrame, digits: int = 4) -> str:
+    """The tidy table as Markdown, numbers rounded."""
+    return table.to_markdown(index=False, floatfmt=f".{digits}f") + "\n"
+
+
+def _bold_best(p: pd.DataFrame, digits: int) -> pd.DataFrame:
+    """Numbers as text, the lowest of each column in bold."""
+    out = p.map(lambda v: f"{v:.{digits}f}")
+    for col in p.columns:
+        out.loc[p[col].idxmin(), col] = f"**{p[col].min():.{digits}f}**"
+    return out
+
+
+def _sizes(c: Comparison) -> str:
+    lines = [f"| {s} | {r} | {n} | {f} |" for (s, r), (n, f) in c.sizes.items()]
+    if c.sweep is not None:
+        g = c.sweep.drop_duplicates("T").sort_values("T")
+        for _, row in g.iterrows():
+            lines.append(f"| sweep | T = {row['T']:g} s | {row['scenarios']} | {row['frames']} |")
+    return "| set | regime | scenarios | frames |\n|---|---|---|---|\n" + "\n".join(lines) + "\n"
+
+
+def _contenders(c: Comparison) -> str:
+    rows = [{"contender": k.name, "kind": k.kind, "source": k.source or "", "evolved for": k.evolved_for or "",
+             "started from": k.evolved_from or "", "evolved on": k.objective or ""} for k in c.contenders]
+    return pd.DataFrame(rows).to_markdown(index=False) + "\n"
+
+
+def report_markdown(c: Comparison, figures: Mapping[str, str], command: str, date: str, version: str,
+                    digits: int = 3) -> str:
+    """The whole report.
+
+    Args:
+        c: the comparison.
+        figures: caption -> file name (relative to the report) of every figure written.
+        command: the command line that made it.
+        date: when (ISO format).
+        version: evo's version.
+        digits: decimals in the report's tables.
+    """
+    s = c.settings
+    t = c.table
+    obj = s.objective
+    ps = primary_set(t)
+    out = [
+        "# evo compare report\n",
+        f"- command: `{command}`",
+        f"- date: {date}",
+        f"- evo version: {version}",
+        f"- objective: `{obj}` (lower is better), groups aggregated by `{s.aggregate}`",
+        f"- scenario sets: {', '.join(s.sets)}; regimes: {', '.join(s.regimes)}; "
+        f"{s.count} scenario(s) per regime and variant, {s.duration:g} s each at dt {s.dt:g} s"
+        + (f"; sweep: {s.sweep_count or s.count} scenario(s) per movement time" if c.sweep is not None else ""),
+        f"- scoring wall time: {c.elapsed_s:.1f} s on {s.n_jobs} worker(s)",
+        "- full table (every metric): [compare.csv](compare.csv), [compare.md](compare.md)"
+        + (", sweep: [sweep.csv](sweep.csv)" if c.sweep is not None else ""),
+        "",
+        "## Scenarios\n",
+        _sizes(c),
+        "## Contenders\n",
+        _contenders(c),
+        f"## Scores: `{obj}` by set and regime\n",
+        "Lowest of each column in bold.\n",
+        _bold_best(score_pivot(t), digits).to_markdown() + "\n",
+    ]
+    for regime in dict.fromkeys(t.loc[t["set"] == ps, "regime"]):
+        part = t[(t["set"] == ps) & (t["regime"] == regime)].set_index("contender")
+        metrics = [m for m in KEY_METRICS if m in part]
+        out += [f"### {ps} / {regime}: end-point (m, m²) and angle (rad) errors\n",
+                _bold_best(part[metrics], digits).to_markdown() + "\n"]
+    if c.sweep is not None:
+        p = c.sweep.pivot(index="contender", columns="T", values="score")
+        p = p.reindex(list(dict.fromkeys(c.sweep["contender"])))
+        p.columns = [f"T {x:g} s" for x in p.columns]
+        out += [f"## Error against movement time (sweep): `{obj}`\n", _bold_best(p, digits).to_markdown() + "\n"]
+    if figures:
+        out.append("## Figures\n")
+        for caption, name in figures.items():
+            out += [f"### {caption}\n", f"![{caption}]({name})\n"]
+    out += ["## Hypotheses\n", hypotheses_markdown(t, c.sweep)]
+    return "\n".join(out)
+
+
+def tidy_columns(table: pd.DataFrame) -> list[str]:
+    """The id columns first, then the metrics in their breakdown order."""
+    return [c for c in ID_COLUMNS if c in table] + [c for c in table.columns if c not in ID_COLUMNS]
