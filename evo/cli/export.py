@@ -1,0 +1,90 @@
+"""``evo export``: write a configuration from a run's hall of fame as a file the estimator
+and the live tools load as is, with its provenance (SPEC §1: "Tuned configurations are
+exported as files that the live tools load"; docs/search.md "Export")."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime as dt
+import subprocess
+from dataclasses import replace
+from pathlib import Path
+
+from evo import __version__
+from evo.errors import EvoError
+from evo.estimator.config import EstimatorConfig, load_config, save_config
+from evo.search.run import hall_columns, read_settings
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "export", help="write a run's best (or K-th best) configuration as an estimator config file",
+        description="Read runs/NAME/hall_of_fame.csv, decode the genome of rank K with the run's search space and "
+                    "write it as an estimator configuration (TOML, atomically) with its provenance: run, rank, "
+                    "generation, score, objective, regimes, scenario set, evo version, git commit and date.",
+        epilog="Example: evo export runs/slow -o runs/evolved/slow.toml",
+    )
+    p.add_argument("run_folder", metavar="RUN", help="a run folder written by evo evolve")
+    p.add_argument("--rank", type=int, default=1, metavar="K", help="1 = best (default: 1)")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.toml", help="the config file to write")
+    p.set_defaults(run=run)
+
+
+def git_commit(cwd: Path | None = None) -> str:
+    """The repository's HEAD commit, or "" when there is no git or no repository."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10,
+                             cwd=cwd or Path(__file__).resolve().parent)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return out.stdout.strip() if out.returncode == 0 else ""
+
+
+def exported_config(folder: Path, rank: int = 1) -> EstimatorConfig:
+    """The config of hall-of-fame rank ``rank`` of a run, with provenance."""
+    folder = Path(folder)
+    settings = read_settings(folder)
+    path = folder / "hall_of_fame.csv"
+    if not path.is_file():
+        raise EvoError(f"{folder}: no hall_of_fame.csv yet (no generation has finished)")
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    want = hall_columns(settings.space)
+    if not rows or rows[0] != want:
+        raise EvoError(f"{path}: line 1: columns do not match the run's search space")
+    if rank < 1 or rank > len(rows) - 1:
+        raise EvoError(f"{path}: rank {rank} asked, the hall of fame holds ranks 1..{len(rows) - 1}")
+    row = dict(zip(want, rows[rank]))
+    try:
+        genome = [float(row[n]) for n in settings.space.names]
+        score = float(row["score"])
+    except ValueError as exc:
+        raise EvoError(f"{path}: line {rank + 1}: {exc}") from None
+    config = settings.space.decode(genome)
+    provenance = {
+        "run": settings.name, "rank": str(rank), "generation": row["generation"], "score": repr(score),
+        "objective": settings.objective, "aggregate": settings.aggregate, "regimes": ",".join(settings.regimes),
+        "scenario_set": settings.scenario_set,
+        "scenarios": f"{settings.scenarios_count} x {settings.scenario_duration:g} s per regime",
+        "evo_version": __version__, "git_commit": git_commit() or "unknown",
+        "date": dt.datetime.now(dt.timezone.utc).replace(microsecond=0).isoformat(),
+    }
+    return replace(config, provenance=tuple(provenance.items()))
+
+
+def run(args: argparse.Namespace) -> int:
+    out = Path(args.output)
+    if out.suffix != ".toml":
+        raise EvoError(f"{out}: the output file must end in .toml")
+    if not out.parent.exists():
+        raise EvoError(f"{out}: folder {out.parent} does not exist")
+    config = exported_config(Path(args.run_folder), args.rank)
+    prov = dict(config.provenance)
+    save_config(config, out, header=f"Evolved configuration: run '{prov['run']}', rank {prov['rank']}, "
+                                    f"{prov['objective']} {float(prov['score']):.6f} on {prov['regimes']}.\n"
+                                    f"Written by evo export.")
+    load_config(out)  # what we wrote must load as is
+    print(f"wrote {out} (run {prov['run']}, rank {prov['rank']}, generation {prov['generation']}, "
+          f"score {float(prov['score']):.6f})")
+    return 0

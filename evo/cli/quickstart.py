@@ -1,0 +1,64 @@
+"""``evo quickstart``: the main job in miniature, on built-in defaults — a short evolution
+across regimes, the tuned config exported, and the compare report (thesis: "Finding optimal
+algorithm settings"; SPEC §6). It chains ``evo evolve``, ``evo export`` and ``evo compare``
+with small sizes, so it finishes in a minute or two on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import time
+from pathlib import Path
+
+from evo.errors import EvoError
+
+MARKER = ".evo-quickstart"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "quickstart", help="a short evolution on the default scenarios, exporting a config and a report",
+        description="Evolve estimator settings for a few generations on small training sets of the fast, medium "
+                    "and slow regimes, export the best configuration, and compare it with the baselines and the "
+                    "hand-set configurations on held-out scenarios. Everything goes to --out (default "
+                    "out/quickstart): run/ (the run folder), tuned.toml (the exported config) and report/ "
+                    "(report.md, compare.csv, figures). Re-running replaces that folder.",
+        epilog="Example: evo quickstart --n-jobs 2   (then open out/quickstart/report/report.md)",
+    )
+    p.add_argument("--out", default="out/quickstart", metavar="DIR", help="output folder (default: out/quickstart)")
+    p.add_argument("--n-jobs", type=int, default=2, help="worker processes (default: 2)")
+    p.add_argument("--generations", type=int, default=4, help="generations to evolve (default: 4)")
+    p.add_argument("--population", type=int, default=12, help="individuals per generation (default: 12)")
+    p.add_argument("--duration", type=float, default=20.0, metavar="S", help="seconds per scenario (default: 20)")
+    p.add_argument("--seed", type=int, default=0, help="the search's seed (default: 0)")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from evo.cli import main as evo_main
+
+    out = Path(args.out)
+    if out.exists():
+        if not (out / MARKER).exists():
+            raise EvoError(f"{out}: exists and was not made by evo quickstart; give another --out")
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    (out / MARKER).write_text("made by evo quickstart; re-running replaces this folder\n")
+    t0 = time.perf_counter()
+    steps = [
+        ["evolve", "--regime", "all", "--name", "run", "--runs-dir", str(out), "--generations", str(args.generations),
+         "--population", str(args.population), "--scenarios-count", "1", "--scenario-duration", str(args.duration),
+         "--n-jobs", str(args.n_jobs), "--seed", str(args.seed), "--quiet"],
+        ["export", str(out / "run"), "-o", str(out / "tuned.toml")],
+        ["compare", str(out / "run"), "--count", "1", "--duration", str(args.duration), "--n-jobs", str(args.n_jobs),
+         "-o", str(out / "report")],
+    ]
+    for argv in steps:
+        print(f"\n$ evo {' '.join(argv)}", flush=True)
+        code = evo_main(argv)
+        if code:
+            return code
+    print(f"\nquickstart done in {time.perf_counter() - t0:.0f} s: config {out / 'tuned.toml'}, "
+          f"report {out / 'report' / 'report.md'}")
+    return 0

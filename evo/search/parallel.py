@@ -1,0 +1,143 @@
+"""Parallel and distributed evaluation of configurations (SPEC §4, §6: "the same scenario
+spec gives the same bits on any machine and any number of workers"; docs/search.md
+"Parallel evaluation").
+
+Workers run the pure function :func:`evo.fitness.fitness.score`. Scenario frames are never
+shipped: a task carries only the small, hashable scenario *specs*, and each worker process
+simulates a spec the first time it meets it and keeps the result in a module-level cache
+keyed by ``spec.key()`` (and the label). :func:`evo.fitness.scenario.simulate` is a pure
+function of the spec, so a worker's copy is bit-identical to everyone else's; building it
+costs milliseconds against the seconds of one evaluation.
+
+Backends:
+
+- ``n_jobs=1``: evaluated in this process, no pool.
+- ``"loky"`` (default), ``"multiprocessing"``, ``"threading"``: one ``joblib.Parallel``
+  is opened as a context manager for the whole search, so its workers (and their caches
+  and compiled kernels) are reused across generations.
+- ``"dask"``: a ``distributed.Client`` on ``scheduler`` (an address such as
+  ``tcp://host:8786``), or on a ``LocalCluster(n_workers=n_jobs, threads_per_worker=1,
+  processes=True)`` when none is given, and joblib's dask backend. Following the dask-ml
+  guide (https://ml.dask.org/joblib.html: "create a Client, and wrap your code with
+  joblib.parallel_backend('dask')") with joblib's newer ``parallel_config(backend="dask")``;
+  ``joblib.Parallel`` picks the active backend up when it is constructed, so the
+  ``Parallel`` object is built inside that context.
+
+Results come back in submission order on every backend (``return_as="list"``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Any, Sequence
+
+from evo.errors import ConfigError
+from evo.estimator.config import EstimatorConfig
+from evo.fitness.fitness import AGGREGATES, FitnessResult, Objective, score
+from evo.fitness.scenario import Scenario
+
+BACKENDS: tuple[str, ...] = ("loky", "multiprocessing", "threading", "dask")
+
+#: Per-process scenario cache: (spec.key(), label) -> Scenario.
+_SCENARIOS: dict[tuple[str, str], Scenario] = {}
+
+
+def cached_scenarios(specs: Sequence[Any]) -> list[Scenario]:
+    """The simulated scenarios of ``specs``, from this process's cache."""
+    out = []
+    for spec in specs:
+        k = (spec.key(), spec.label)
+        sc = _SCENARIOS.get(k)
+        if sc is None:
+            sc = _SCENARIOS[k] = spec.simulate()
+        out.append(sc)
+    return out
+
+
+def evaluate_one(config: EstimatorConfig, specs: tuple[Any, ...], objective: Objective,
+                 aggregate: str) -> FitnessResult:
+    """What a worker runs: the score of one config over the (cached) scenarios of ``specs``."""
+    return score(config, cached_scenarios(specs), objective, aggregate)
+
+
+class Evaluator:
+    """Scores configurations over fixed scenarios, in parallel; use as a context manager.
+
+    Args:
+        specs: scenario specs (hashable, with ``key()``, ``simulate()``, ``label``, ``group``).
+        objective: the objective (or its name).
+        aggregate: "mean", "worst" or "pooled" over scenario groups.
+        n_jobs: worker processes (1: in this process).
+        backend: one of :data:`BACKENDS`.
+        scheduler: a dask scheduler address (dask only); None starts a LocalCluster.
+    """
+
+    def __init__(self, specs: Sequence[Any], objective: Objective | str = Objective(), aggregate: str = "mean",
+                 n_jobs: int = 1, backend: str = "loky", scheduler: str | None = None) -> None:
+        if not specs:
+            raise ConfigError("an evaluator needs at least one scenario")
+        if aggregate not in AGGREGATES:
+            raise ConfigError(f"aggregate must be one of {', '.join(AGGREGATES)}; got {aggregate!r}")
+        if backend not in BACKENDS:
+            raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+        if not isinstance(n_jobs, int) or n_jobs < 1:
+            raise ConfigError(f"n_jobs must be a positive integer, got {n_jobs!r}")
+        if scheduler and backend != "dask":
+            raise ConfigError("--scheduler needs --backend dask")
+        self.specs = tuple(specs)
+        self.objective = Objective.parse(objective) if isinstance(objective, str) else objective
+        self.aggregate = aggregate
+        self.n_jobs, self.backend, self.scheduler = n_jobs, backend, scheduler
+        self._stack: contextlib.ExitStack | None = None
+        self._parallel = None
+        self.client = None
+
+    @property
+    def in_process(self) -> bool:
+        return self.n_jobs == 1 and self.backend != "dask"
+
+    def __enter__(self) -> "Evaluator":
+        from joblib import Parallel, parallel_config
+
+        stack = contextlib.ExitStack()
+        try:
+            if self.backend == "dask":
+                try:
+                    from distributed import Client, LocalCluster
+                except ImportError:  # pragma: no cover - dask is a declared extra
+                    raise ConfigError("--backend dask needs dask[distributed] (pip install 'evo[dask]')") from None
+                if self.scheduler:
+                    try:
+                        self.client = stack.enter_context(Client(self.scheduler, timeout="20s"))
+                    except OSError as exc:
+                        raise ConfigError(f"cannot reach the dask scheduler at {self.scheduler} ({exc})") from None
+                else:
+                    cluster = stack.enter_context(LocalCluster(n_workers=self.n_jobs, threads_per_worker=1,
+                                                               processes=True, dashboard_address=None))
+                    self.client = stack.enter_context(Client(cluster))
+                stack.enter_context(parallel_config(backend="dask"))
+                self._parallel = stack.enter_context(Parallel(n_jobs=-1, return_as="list"))
+            elif not self.in_process:
+                self._parallel = stack.enter_context(Parallel(n_jobs=self.n_jobs, backend=self.backend,
+                                                              return_as="list"))
+        except BaseException:
+            stack.close()
+            raise
+        self._stack = stack
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._stack is not None:
+            self._stack.close()
+        self._stack, self._parallel, self.client = None, None, None
+
+    def evaluate(self, configs: Sequence[EstimatorConfig]) -> list[FitnessResult]:
+        """The results of ``configs``, in their order."""
+        if self.in_process:
+            return [evaluate_one(c, self.specs, self.objective, self.aggregate) for c in configs]
+        if self._parallel is None:
+            raise RuntimeError("use the Evaluator as a context manager ('with Evaluator(...) as ev:')")
+        from joblib import delayed
+
+        return self._parallel(delayed(evaluate_one)(c, self.specs, self.objective, self.aggregate)
+                              for c in configs)
