@@ -28,6 +28,7 @@ import tomli_w
 
 from evo.arm.geometry import DEFAULT_LIMITS, JointLimits
 from evo.errors import ConfigError
+from evo.schema import check_sections
 
 TERMS: tuple[str, ...] = ("static", "domain", "smooth0", "smooth1", "dynamic")
 #: Number of components of each term: sensors (3) or angles (7).
@@ -189,29 +190,9 @@ TOP_KEYS = ("format",)
 
 def validate(data: dict[str, Any], source: str) -> None:
     """Raise :class:`ConfigError` naming ``source`` and the key for anything off-schema."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: a config is a table of sections")
-    for key in data:
-        if key not in SCHEMA and key not in OPTIONAL_SECTIONS and key not in TOP_KEYS:
-            known = ", ".join([*SCHEMA, *OPTIONAL_SECTIONS, *TOP_KEYS])
-            raise ConfigError(f"{source}: unknown key {key!r} (known: {known})")
-    if "format" in data and data["format"] != FORMAT:
+    if isinstance(data, dict) and "format" in data and data["format"] != FORMAT:
         raise ConfigError(f"{source}: format: this evo reads format {FORMAT}, got {data['format']!r}")
-    for section, keys in SCHEMA.items():
-        if section not in data:
-            raise ConfigError(f"{source}: missing section [{section}]")
-        table = data[section]
-        if not isinstance(table, dict):
-            raise ConfigError(f"{source}: [{section}] must be a table")
-        for key in table:
-            if key not in keys:
-                raise ConfigError(f"{source}: [{section}] unknown key {key!r} (known: {', '.join(keys)})")
-        for key, check in keys.items():
-            if key not in table:
-                raise ConfigError(f"{source}: [{section}] missing key {key!r}")
-            msg = check(table[key])
-            if msg:
-                raise ConfigError(f"{source}: [{section}] {key} {msg}")
+    check_sections(data, SCHEMA, source, allowed_extra=(*OPTIONAL_SECTIONS, *TOP_KEYS))
     lower, upper = data["domain"]["lower"], data["domain"]["upper"]
     for i, (lo, hi) in enumerate(zip(lower, upper)):
         if not lo < hi:

@@ -43,6 +43,7 @@ import tomli_w
 
 from evo.arm.geometry import DEFAULT_LIMITS
 from evo.errors import ConfigError
+from evo.schema import check_sections
 from evo.estimator.config import (
     ALIGNMENTS, EXPONENT_RANGE, MAX_WEIGHT, N_COMPONENTS, TERMS, ClimberConfig, EstimatorConfig,
     TermConfig, atomic_write_text, to_dict,
@@ -207,30 +208,9 @@ SPACE_SCHEMA: dict[str, dict[str, tuple[Any, bool]]] = {
 
 
 def _check_space(data: Any, source: str) -> None:
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: a search space is a table of sections")
-    for key in data:
-        if key not in SPACE_SCHEMA and key != "format":
-            raise ConfigError(f"{source}: unknown key {key!r} (known: format, {', '.join(SPACE_SCHEMA)})")
-    if data.get("format", SPACE_FORMAT) != SPACE_FORMAT:
+    if isinstance(data, dict) and data.get("format", SPACE_FORMAT) != SPACE_FORMAT:
         raise ConfigError(f"{source}: format: this evo reads search-space format {SPACE_FORMAT}, got {data['format']!r}")
-    for section, keys in SPACE_SCHEMA.items():
-        if section not in data:
-            raise ConfigError(f"{source}: missing section [{section}]")
-        table = data[section]
-        if not isinstance(table, dict):
-            raise ConfigError(f"{source}: [{section}] must be a table")
-        for key in table:
-            if key not in keys:
-                raise ConfigError(f"{source}: [{section}] unknown key {key!r} (known: {', '.join(keys)})")
-        for key, (check, required) in keys.items():
-            if key not in table:
-                if required:
-                    raise ConfigError(f"{source}: [{section}] missing key {key!r}")
-                continue
-            msg = check(table[key])
-            if msg:
-                raise ConfigError(f"{source}: [{section}] {key} {msg}")
+    check_sections(data, SPACE_SCHEMA, source, allowed_extra=("format",))
     w = data["weights"]
     if not w["low"] < w["high"]:
         raise ConfigError(f"{source}: [weights] low must be below high, got {w['low']!r} and {w['high']!r}")
