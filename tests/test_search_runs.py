@@ -214,6 +214,20 @@ def test_train_and_heldout_sets_are_disjoint():
     specs = training_specs(RunSettings(name="a", regime="all", scenarios_count=2))
     assert [s.regime for s in specs] == ["fast"] * 2 + ["medium"] * 2 + ["slow"] * 2
     assert all(s.name.startswith("train-") for s in specs)
+    for regime in REGIMES:
+        noisy = scenario_set("train-noisy", regime, count=5)
+        assert not {s.seed for s in noisy} & {s.seed for s in scenario_set("heldout", regime, count=5)}
+        assert not {s.seed for s in noisy} & {s.seed for s in scenario_set("train", regime, count=5)}
+
+
+def test_mocap_clips_can_be_the_training_set(tmp_path, space_file):
+    specs = training_specs(RunSettings(name="m", regime="all", scenario_set="mocap"))
+    assert {s.group for s in specs} == {"mocap"} and len(specs) == 6  # every clip arm, once
+    args = ["evolve", "--name", "m", "--runs-dir", str(tmp_path), "--scenarios", "mocap", "--generations", "1",
+            "--population", "4", "--space", str(space_file), "--quiet"]
+    assert main(args) == 0
+    cfg = load_config(tmp_path / "m" / "best.toml")
+    assert np.isfinite(score(cfg, [s.simulate() for s in specs[:1]]).score)
 
 
 def test_export_round_trips_through_load_config_and_estimator(small_run, tmp_path):

@@ -47,7 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="do not put the hand-set configurations in the first generation")
     p.add_argument("--objective", help="QUANTITY_STATISTIC to minimise (default: positions_mae)")
     p.add_argument("--aggregate", help=f"how regimes combine with --regime all: {', '.join(AGGREGATES)} (default: mean)")
-    p.add_argument("--scenarios", dest="scenario_set", help="training scenario set: train or sweep (default: train)")
+    p.add_argument("--scenarios", dest="scenario_set",
+                   help="training scenario set: train, train-noisy (held-out noise model), sweep or mocap (default: train)")
     p.add_argument("--scenarios-count", type=int, help="scenarios per regime (default: 3)")
     p.add_argument("--scenario-duration", type=float, metavar="S", help="seconds per scenario (default: 60)")
     p.add_argument("--space", metavar="FILE", help="a search-space TOML file (default: the built-in space)")

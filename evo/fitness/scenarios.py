@@ -17,7 +17,7 @@ from evo.arm.geometry import DEFAULT_GEOMETRY
 from evo.errors import ScenarioError
 from evo.fitness.scenario import REGIMES, NoiseSpec, ScenarioSpec
 
-#: Seed ranges: train [10_000, 20_000), held-out [90_000, 100_000), sweep [50_000, 60_000),
+#: Seed ranges: train [10_000, 20_000) (train-noisy: 500 above each regime's train seeds), held-out [90_000, 100_000), sweep [50_000, 60_000),
 #: mocap [70_000, 80_000) (70_000 + 2 · clip index + arm index, left 0 / right 1; the mocap
 #: seeds drive sensor noise and timing only, the motion is the clip's).
 TRAIN_SEED, HELDOUT_SEED, SWEEP_SEED, MOCAP_SEED = 10_000, 90_000, 50_000, 70_000
@@ -27,7 +27,11 @@ TRAIN_NOISE = NoiseSpec(quantise=True, idle_noise=0.7)
 HELDOUT_NOISE = NoiseSpec(quantise=True, idle_noise=1.0, zero_offset=2.0, mount_shift=0.01, mount_tilt=0.03)
 SWEEP_TIMES: tuple[float, ...] = (0.25, 0.375, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0)
 
-SETS: tuple[str, ...] = ("train", "heldout", "sweep", "mocap")
+#: "train-noisy": training seeds with the held-out set's noise *model* (other draws, the
+#: nominal arm): for configurations that must survive misplaced mounts and unit offsets.
+TRAIN_NOISY_NOISE = HELDOUT_NOISE
+
+SETS: tuple[str, ...] = ("train", "train-noisy", "heldout", "sweep", "mocap")
 
 
 def _regime_index(regime: str) -> int:
@@ -41,10 +45,10 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
     """The specs of a named set for one regime.
 
     Args:
-        name: "train", "heldout", "sweep" or "mocap" (sweep and mocap ignore ``regime``;
+        name: "train", "train-noisy", "heldout", "sweep" or "mocap" (sweep and mocap ignore ``regime``;
             mocap also ``count`` and ``duration``: every clip is used whole).
         regime: a name in :data:`REGIMES`.
-        count: scenarios per regime (train), or per variant (held-out), or per T (sweep).
+        count: scenarios per regime (train, train-noisy), or per variant (held-out), or per T (sweep).
         duration: seconds per scenario.
         dt: frame interval.
         folder: mocap only: the folder of .bvh clips (default: the shipped clips).
@@ -61,6 +65,10 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
         base = TRAIN_SEED + 1000 * _regime_index(regime)
         return [ScenarioSpec(seed=base + i, regime=regime, duration=duration, dt=dt, noise=TRAIN_NOISE,
                              name=f"train-{regime}-{i}") for i in range(count)]
+    if name == "train-noisy":
+        base = TRAIN_SEED + 1000 * _regime_index(regime) + 500
+        return [ScenarioSpec(seed=base + i, regime=regime, duration=duration, dt=dt, jitter=0.1,
+                             noise=TRAIN_NOISY_NOISE, name=f"train-noisy-{regime}-{i}") for i in range(count)]
     if name == "heldout":
         base = HELDOUT_SEED + 1000 * _regime_index(regime)
         geometries = {

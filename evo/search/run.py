@@ -66,7 +66,7 @@ RUN_FORMAT = 1
 RUN_REGIMES: tuple[str, ...] = ("fast", "medium", "slow", "all")
 ALL_REGIMES: tuple[str, ...] = ("fast", "medium", "slow")
 STRATEGIES: dict[str, type[Strategy]] = {"ga": GeneticAlgorithm, "random": RandomSearch}
-TRAINABLE_SETS: tuple[str, ...] = ("train", "sweep")
+TRAINABLE_SETS: tuple[str, ...] = ("train", "train-noisy", "sweep", "mocap")
 CHECKPOINT_MAGIC = b"EVOCKPT1"
 HISTORY_COLUMNS: tuple[str, ...] = ("generation", "evaluations", "best", "mean", "median", "worst",
                                     "elapsed_s", "best_so_far")
@@ -172,8 +172,8 @@ def training_specs(settings: RunSettings) -> list[ScenarioSpec]:
     for regime in settings.regimes:
         specs += scenario_set(settings.scenario_set, regime, count=settings.scenarios_count,
                               duration=settings.scenario_duration, dt=settings.dt)
-        if settings.scenario_set == "sweep":
-            break  # a sweep ignores the regime
+        if settings.scenario_set in ("sweep", "mocap"):
+            break  # these sets ignore the regime
     return specs
 
 
