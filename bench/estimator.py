@@ -50,10 +50,12 @@ def main() -> None:
     r_rate = best_rate(lambda: ref.run(t[:n], obs[:n]), n, 1)
     same = np.abs(ref.run(t[:n], obs[:n]) - kernel.run(t[:n], obs[:n])).max()
 
-    sim_spec = ScenarioSpec(seed=2, regime=args.regime, duration=args.sim_seconds, noise=NoiseSpec(idle_noise=0.7))
     simulate(ScenarioSpec(duration=1.0))
-    s_frames = len(simulate(sim_spec))
-    s_rate = best_rate(lambda: simulate(sim_spec), s_frames, args.repeats)
+    sim_rates = {}
+    for label, noise in (("8-bit counts only", NoiseSpec()), ("+ idle noise 0.7 counts", NoiseSpec(idle_noise=0.7))):
+        sim_spec = ScenarioSpec(seed=2, regime=args.regime, duration=args.sim_seconds, noise=noise)
+        s_frames = len(simulate(sim_spec))
+        sim_rates[label] = best_rate(lambda: simulate(sim_spec), s_frames, args.repeats)
 
     c = config.climber
     print(f"config: {args.config or 'default (thesis initial)'}; climber: {c.halvings + 1} step sizes "
@@ -61,7 +63,8 @@ def main() -> None:
     print(f"kernel     {k_rate:12,.0f} frames/s   ({len(t)} frames, {args.regime}, one core)")
     print(f"reference  {r_rate:12,.1f} frames/s   ({n} frames)")
     print(f"ratio      {k_rate / r_rate:12,.0f} x      (largest angle difference on the shared frames: {same:.1e} rad)")
-    print(f"simulator  {s_rate:12,.0f} frames/s   ({s_frames} frames)")
+    for label, rate in sim_rates.items():
+        print(f"simulator  {rate:12,.0f} frames/s   ({s_frames} frames, {label})")
 
 
 if __name__ == "__main__":
