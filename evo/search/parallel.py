@@ -118,8 +118,10 @@ class Evaluator:
                 stack.enter_context(parallel_config(backend="dask"))
                 self._parallel = stack.enter_context(Parallel(n_jobs=-1, return_as="list"))
             elif not self.in_process:
+                # batch_size=1: evaluations differ in cost by several times, and joblib's
+                # automatic batching would leave one worker idle at the end of a generation.
                 self._parallel = stack.enter_context(Parallel(n_jobs=self.n_jobs, backend=self.backend,
-                                                              return_as="list"))
+                                                              return_as="list", batch_size=1))
         except BaseException:
             stack.close()
             raise
