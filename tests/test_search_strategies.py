@@ -241,3 +241,22 @@ def test_termination_criteria():
     assert not Stagnation(3).done(TerminationState(5, 0.0, best=1.0, best_generation=2))
     assert "time budget" in any_of(100, 1.0, None).done(TerminationState(1, 2.0))
     assert any_of(None, None, None).done(TerminationState(100, 1e9)) is None
+
+
+def test_a_long_search_keeps_its_state_bounded():
+    """Memory stays flat over a long run: what a strategy carries (and checkpoints) does not
+    grow with the number of generations."""
+    import pickle
+
+    from evo.search.ga import GeneticAlgorithm
+    from evo.search.space import DEFAULT_SPACE
+
+    ga = GeneticAlgorithm(DEFAULT_SPACE, population=16, seed=3)
+    rng = np.random.default_rng(0)
+    sizes = {}
+    for generation in range(1, 301):
+        genomes = ga.ask()
+        ga.tell(genomes, [float(rng.random()) for _ in genomes])  # a cheap stand-in objective
+        if generation in (20, 300):
+            sizes[generation] = len(pickle.dumps(ga.state_dict()))
+    assert sizes[300] <= sizes[20] * 1.05
