@@ -70,3 +70,22 @@ def test_bad_flags_and_help():
     for cmd in ("simulate", "estimate", "evaluate"):
         h = subprocess.run([sys.executable, "-m", "evo.cli", cmd, "--help"], capture_output=True, text=True)
         assert h.returncode == 0 and "Example" in h.stdout
+
+
+def test_quickstart_evolves_exports_and_reports(tmp_path):
+    from evo.estimator import load_config
+
+    out = tmp_path / "qs"
+    args = ["quickstart", "--out", str(out), "--generations", "1", "--population", "4", "--duration", "4",
+            "--n-jobs", "1"]
+    assert main(args) == 0
+    cfg = load_config(out / "tuned.toml")
+    assert dict(cfg.provenance)["run"] == "run"
+    report = (out / "report" / "report.md").read_text()
+    assert "run" in report and "H1" in report and (out / "report" / "compare.csv").stat().st_size > 0
+    assert main(args) == 0  # a re-run replaces its own folder
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("keep me")
+    assert main(["quickstart", "--out", str(foreign)]) == 2
+    assert (foreign / "notes.txt").read_text() == "keep me"
