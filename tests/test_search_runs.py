@@ -47,7 +47,7 @@ stateless = "search"
 def evolve_args(runs: Path, name: str, space: Path, generations: int = 6, duration: float = 30.0) -> list[str]:
     return ["evolve", "--regime", "fast", "--name", name, "--generations", str(generations), "--population", "8",
             "--seed", "5", "--scenarios-count", "1", "--scenario-duration", str(duration), "--space", str(space),
-            "--runs-dir", str(runs), "--quiet"]
+            "--runs-dir", str(runs), "--n-jobs", "1", "--quiet"]
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:
@@ -224,7 +224,7 @@ def test_mocap_clips_can_be_the_training_set(tmp_path, space_file):
     specs = training_specs(RunSettings(name="m", regime="all", scenario_set="mocap"))
     assert {s.group for s in specs} == {"mocap"} and len(specs) == 6  # every clip arm, once
     args = ["evolve", "--name", "m", "--runs-dir", str(tmp_path), "--scenarios", "mocap", "--generations", "1",
-            "--population", "4", "--space", str(space_file), "--quiet"]
+            "--population", "4", "--space", str(space_file), "--n-jobs", "1", "--quiet"]
     assert main(args) == 0
     cfg = load_config(tmp_path / "m" / "best.toml")
     assert np.isfinite(score(cfg, [s.simulate() for s in specs[:1]]).score)

@@ -37,12 +37,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--name", help="the run's folder name under --runs-dir")
     p.add_argument("--resume", metavar="FOLDER", help="continue the run in FOLDER")
     p.add_argument("--regime", help=f"{', '.join(RUN_REGIMES)} (default: all)")
-    p.add_argument("--generations", type=int, help="stop after this many generations (default: 20)")
-    p.add_argument("--population", type=int, help="individuals per generation (default: 24)")
+    p.add_argument("--generations", type=int, help="stop after this many generations (default: 60)")
+    p.add_argument("--population", type=int, help="individuals per generation (default: 32)")
     p.add_argument("--elite", type=int, help="best individuals kept unchanged each generation (default: 2)")
     p.add_argument("--tournament", type=int, help="tournament size (default: 3)")
     p.add_argument("--strategy", help=f"search strategy: {', '.join(STRATEGIES)} (default: ga)")
-    p.add_argument("--seed", type=int, help="the search's seed (default: 0)")
+    p.add_argument("--seed", type=int, help="the search's seed (default: 1)")
     p.add_argument("--no-handset-seeds", action="store_true", default=None,
                    help="do not put the hand-set configurations in the first generation")
     p.add_argument("--objective", help="QUANTITY_STATISTIC to minimise (default: positions_mae)")
@@ -54,8 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--space", metavar="FILE", help="a search-space TOML file (default: the built-in space)")
     p.add_argument("--time-budget", type=float, metavar="S",
                    help="stop before a generation would end past S seconds of run time (default: none)")
-    p.add_argument("--stagnation", type=int, metavar="G", help="stop after G generations without improvement")
-    p.add_argument("--n-jobs", type=int, help="worker processes (default: 1)")
+    p.add_argument("--stagnation", type=int, metavar="G", help="stop after G generations without improvement (default: 15; 0: never)")
+    p.add_argument("--n-jobs", type=int, help="worker processes (default: 2)")
     p.add_argument("--backend", help=f"{', '.join(BACKENDS)} (default: loky)")
     p.add_argument("--scheduler", metavar="ADDR", help="dask scheduler address (with --backend dask; "
                                                        "default: a local cluster of --n-jobs workers)")

@@ -93,16 +93,16 @@ class RunSettings:
     objective: str = "positions_mae"
     aggregate: str = "mean"
     strategy: str = "ga"
-    population: int = 24
-    generations: int = 20
+    population: int = 32
+    generations: int = 60
     elite: int = 2
     tournament: int = 3
-    seed: int = 0
+    seed: int = 1
     seed_handset: bool = True
     hall_of_fame: int = 10
     time_budget: float = 0.0
-    stagnation: int = 0
-    n_jobs: int = 1
+    stagnation: int = 15
+    n_jobs: int = 2
     backend: str = "loky"
     scheduler: str = ""
     space: SearchSpace = field(default=DEFAULT_SPACE)
