@@ -3,7 +3,6 @@ mocap scenarios, the mocap scenario set and the CLI."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from pathlib import Path
 

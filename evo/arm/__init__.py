@@ -5,7 +5,7 @@ from evo.arm.kinematics import forward_kinematics, end_points, sensor_jets
 from evo.arm.sensor import G, GRAVITY, readings_from_motion, quantise, dequantise
 
 __all__ = [
-    "ArmGeometry", "JointLimits", "DEFAULT_GEOMETRY", "DEFAULT_LIMITS",
+    "ANGLE_NAMES", "END_POINT_NAMES", "SENSOR_NAMES", "ArmGeometry", "JointLimits", "DEFAULT_GEOMETRY", "DEFAULT_LIMITS",
     "forward_kinematics", "end_points", "sensor_jets",
     "G", "GRAVITY", "readings_from_motion", "quantise", "dequantise",
 ]

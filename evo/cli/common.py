@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from evo.atomic import atomic_path
 from evo.arm.geometry import DEFAULT_GEOMETRY, ArmGeometry
 from evo.errors import ConfigError, EvoError, ScenarioError
 from evo.estimator.config import EstimatorConfig, load_config
@@ -67,16 +68,15 @@ def read_config(path: str) -> EstimatorConfig:
 def write_table(df: pd.DataFrame, path: Path) -> None:
     """Write a table as .csv, .parquet or .md (atomically)."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    if path.suffix == ".csv":
-        df.to_csv(tmp)
-    elif path.suffix == ".parquet":
-        df.to_parquet(tmp)
-    elif path.suffix == ".md":
-        tmp.write_text(df.to_markdown() + "\n")
-    else:
+    if path.suffix not in (".csv", ".parquet", ".md"):
         raise EvoError(f"{path}: tables are written as .csv, .parquet or .md")
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        if path.suffix == ".csv":
+            df.to_csv(tmp)
+        elif path.suffix == ".parquet":
+            df.to_parquet(tmp)
+        else:
+            tmp.write_text(df.to_markdown() + "\n")
 
 
 def check_output(path: str | None, suffixes: tuple[str, ...]) -> Path | None:

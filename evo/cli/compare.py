@@ -12,7 +12,7 @@ from pathlib import Path
 
 from evo import __version__
 from evo.errors import EvoError, ScenarioError
-from evo.estimator.config import atomic_write_text
+from evo.atomic import atomic_write_text
 from evo.fitness.scenario import REGIMES
 from evo.report import figures as fig
 from evo.report.compare import CompareSettings, Comparison, compare, score_pivot

@@ -7,6 +7,7 @@ import argparse
 import pandas as pd
 
 from evo.arm.geometry import ANGLE_NAMES
+from evo.atomic import atomic_path
 from evo.cli.common import add_geometry_args, check_output, geometry_from_args, read_config
 from evo.estimator.estimator import BASELINES, Estimator, estimate_baseline
 from evo.fitness.frames import read_frames
@@ -40,12 +41,11 @@ def run(args: argparse.Namespace) -> int:
         est = estimate_baseline(args.baseline, frames.t, frames.observed, geometry)
     df = pd.DataFrame(est, columns=list(ANGLE_NAMES))
     df.insert(0, "t", frames.t)
-    tmp = out.with_name(out.name + ".tmp")
-    if out.suffix == ".csv":
-        df.to_csv(tmp, index=False, float_format="%.17g")
-    else:
-        df.to_parquet(tmp, index=False)
-    tmp.replace(out)
+    with atomic_path(out) as tmp:
+        if out.suffix == ".csv":
+            df.to_csv(tmp, index=False, float_format="%.17g")
+        else:
+            df.to_parquet(tmp, index=False)
     print(f"wrote {len(df)} estimated frames to {out}")
     if frames.angles is not None:
         with pd.option_context("display.float_format", "{:.4f}".format):

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from evo.arm.geometry import ANGLE_NAMES
+from evo.atomic import atomic_path
 from evo.arm.sensor import dequantise
 from evo.errors import FramesError
 
@@ -70,14 +71,13 @@ def write_frames(frames: Frames, path: Path) -> None:
     """Write frames to ``path`` (.parquet or .csv), atomically."""
     path = Path(path)
     df = frames.to_frame()
-    tmp = path.with_name(path.name + ".tmp")
-    if path.suffix == ".parquet":
-        df.to_parquet(tmp, index=False)
-    elif path.suffix == ".csv":
-        df.to_csv(tmp, index=False, float_format="%.17g")
-    else:
+    if path.suffix not in (".parquet", ".csv"):
         raise FramesError(f"{path}: frames files end in .parquet or .csv")
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        if path.suffix == ".parquet":
+            df.to_parquet(tmp, index=False)
+        else:
+            df.to_csv(tmp, index=False, float_format="%.17g")
 
 
 def read_table(path: Path) -> pd.DataFrame:

@@ -281,7 +281,7 @@ def _parse_node(stream: _Tokens, joints: list[Joint], counter: list[int], name: 
     offset = np.array([stream.number(f"OFFSET of {name!r}") for _ in range(3)]) * scale
     channels: tuple[str, ...] = ()
     if not end_site:
-        cline = stream.expect("CHANNELS")
+        stream.expect("CHANNELS")
         word, wline = stream.next("a channel count")
         try:
             count = int(word)

@@ -14,8 +14,6 @@ Files are written through a temporary file and a rename.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -29,6 +27,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from evo.arm.geometry import ANGLE_NAMES, END_POINT_NAMES  # noqa: E402
+from evo.atomic import atomic_path  # noqa: E402
 from evo.errors import ConfigError  # noqa: E402
 from evo.fitness.metrics import UNITS  # noqa: E402
 from evo.report.compare import Errors  # noqa: E402
@@ -50,18 +49,11 @@ def metric_label(metric: str) -> str:
 
 
 def save_png(fig: plt.Figure, path: Path) -> Path:
-    """Save a figure as PNG through a temporary file in the same folder and a rename."""
+    """Save a figure as PNG, atomically."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; a figure is for reading
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
     finally:
         plt.close(fig)
     return path

@@ -35,7 +35,6 @@ import pickle
 import re
 import statistics
 import sys
-import tempfile
 import time
 import tomllib
 from dataclasses import dataclass, field, fields, replace
@@ -47,7 +46,8 @@ import tomli_w
 
 from evo import __version__
 from evo.errors import ConfigError, EvoError, ScenarioError
-from evo.estimator.config import EstimatorConfig, atomic_write_text, save_config
+from evo.atomic import atomic_write_bytes, atomic_write_text
+from evo.estimator.config import EstimatorConfig, save_config
 from evo.fitness.fitness import AGGREGATES, FitnessResult, Objective
 from evo.fitness.metrics import QUANTITIES, STATISTICS
 from evo.fitness.scenario import ScenarioSpec
@@ -239,24 +239,7 @@ def generation_stats(scores: Sequence[float]) -> tuple[float, float, float, floa
 
 def _write_checkpoint(path: Path, payload: dict[str, Any]) -> None:
     body = pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL)
-    blob = CHECKPOINT_MAGIC + len(body).to_bytes(8, "little") + hashlib.sha256(body).digest() + body
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(blob)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp makes files owner-only
-        os.replace(tmp, path)
-        # fsync the folder so the rename itself survives a power cut.
-        dfd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_bytes(path, CHECKPOINT_MAGIC + len(body).to_bytes(8, "little") + hashlib.sha256(body).digest() + body)
 
 
 def read_checkpoint(path: Path) -> dict[str, Any]:

@@ -42,11 +42,12 @@ import numpy as np
 import tomli_w
 
 from evo.arm.geometry import DEFAULT_LIMITS
+from evo.atomic import atomic_write_text
 from evo.errors import ConfigError
 from evo.schema import check_sections
 from evo.estimator.config import (
     ALIGNMENTS, EXPONENT_RANGE, MAX_WEIGHT, N_COMPONENTS, TERMS, ClimberConfig, EstimatorConfig,
-    TermConfig, atomic_write_text, to_dict,
+    TermConfig, to_dict,
 )
 
 SPACE_FORMAT = 1
