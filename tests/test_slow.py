@@ -1,0 +1,31 @@
+"""Slow checks (``python -m pytest -m slow``; CI runs them): the kernel against the
+reference on longer streams, for the evolved configurations committed in ``runs/``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from evo.estimator import Estimator, load_config
+from evo.fitness.scenario import NoiseSpec, ScenarioSpec, simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+EXPORTS = sorted((ROOT / "runs").glob("*/best_export.toml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", EXPORTS, ids=[p.parent.name for p in EXPORTS])
+def test_kernel_equals_reference_for_evolved_configs(path):
+    config = load_config(path)
+    sc = simulate(ScenarioSpec(seed=77, regime="all", duration=12.0, jitter=0.1,
+                               noise=NoiseSpec(idle_noise=1.0, zero_offset=2.0, mount_tilt=0.03)))
+    t, obs = sc.frames.t, sc.frames.observed
+    fast = Estimator(config, sc.geometry).run(t, obs)
+    ref = Estimator(config, sc.geometry, backend="reference").run(t, obs)
+    assert np.abs(fast - ref).max() <= 1e-6
+
+
+def test_there_are_evolved_configs_to_check():
+    assert len(EXPORTS) >= 4
