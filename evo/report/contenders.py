@@ -38,6 +38,7 @@ class Contender:
         evolved_for: the regime a run was evolved for (runs only; None when unknown).
         evolved_from: the configuration a run started from (runs only), for S1.
         objective: the objective a run was evolved on (runs only; None when unknown).
+        trained_on: the scenario set a run trained on (runs only; None when unknown).
         history: the run's history.csv, if it has one.
     """
 
@@ -49,6 +50,7 @@ class Contender:
     evolved_for: str | None = None
     evolved_from: str | None = None
     objective: str | None = None
+    trained_on: str | None = None
     history: Path | None = None
 
     @property
@@ -98,6 +100,7 @@ def run_contender(folder: Path) -> Contender:
     regime = _find_key(settings, "regime")
     start = _find_key(settings, "start")
     objective = _find_key(settings, "objective")
+    trained_on = _find_key(settings, "scenario_set")
     # "start" may be a path to a TOML; the comparison knows configurations by name.
     start_name = Path(str(start)).stem if isinstance(start, str) and start else DEFAULT_START
     history = folder / "history.csv"
@@ -105,6 +108,7 @@ def run_contender(folder: Path) -> Contender:
         name=folder.resolve().name, kind="evolved", config=load_config(best), source=str(folder),
         evolved_for=str(regime) if isinstance(regime, str) else None, evolved_from=start_name,
         objective=_objective_name(objective),
+        trained_on=str(trained_on) if isinstance(trained_on, str) else None,
         history=history if history.is_file() else None,
     )
 

@@ -41,7 +41,8 @@ def _sizes(c: Comparison) -> str:
 
 def _contenders(c: Comparison) -> str:
     rows = [{"contender": k.name, "kind": k.kind, "source": k.source or "", "evolved for": k.evolved_for or "",
-             "started from": k.evolved_from or "", "evolved on": k.objective or ""} for k in c.contenders]
+             "started from": k.evolved_from or "", "trained on": k.trained_on or "",
+             "objective": k.objective or ""} for k in c.contenders]
     return pd.DataFrame(rows).to_markdown(index=False) + "\n"
 
 
