@@ -6,12 +6,42 @@ search spaces (:mod:`evo.search.space`), so both name the file, section and key 
 
 from __future__ import annotations
 
+import math
 from typing import Any, Callable, Mapping
 
 from evo.errors import ConfigError
 
 Checker = Callable[[Any], "str | None"]
 KeySpec = "Checker | tuple[Checker, bool]"
+
+
+def is_number(v: Any) -> bool:
+    """A finite int or float (a bool is not a number here)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def number_in(lo: float, hi: float, lo_open: bool = False) -> Checker:
+    """A checker for a number in [lo, hi] (or (lo, hi] with ``lo_open``)."""
+    def check(v: Any) -> str | None:
+        if not is_number(v):
+            return f"must be a number, got {v!r}"
+        if v < lo or (lo_open and v == lo) or v > hi:
+            return f"must be in {'(' if lo_open else '['}{lo:g}, {hi:g}], got {v!r}"
+        return None
+    return check
+
+
+def check_bool(v: Any) -> str | None:
+    return None if isinstance(v, bool) else f"must be true or false, got {v!r}"
+
+
+def first_item_error(values: Any, item: Checker) -> str | None:
+    """The first item's error of a list, as "[i] message", or None."""
+    for i, x in enumerate(values):
+        msg = item(x)
+        if msg:
+            return f"[{i}] {msg}"
+    return None
 
 
 def check_sections(data: Any, schema: Mapping[str, Mapping[str, Any]], source: str,

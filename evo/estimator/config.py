@@ -27,7 +27,7 @@ import tomli_w
 from evo.arm.geometry import DEFAULT_LIMITS, JointLimits
 from evo.atomic import atomic_write_text
 from evo.errors import ConfigError
-from evo.schema import check_sections
+from evo.schema import check_bool, check_sections, first_item_error, number_in
 
 TERMS: tuple[str, ...] = ("static", "domain", "smooth0", "smooth1", "dynamic")
 #: Number of components of each term: sensors (3) or angles (7).
@@ -106,21 +106,6 @@ class EstimatorConfig:
 
 # --- declarative validation -------------------------------------------------------------
 
-def _finite(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _check_number(lo: float, hi: float, lo_open: bool = False):
-    def check(v: Any) -> str | None:
-        if not _finite(v):
-            return f"must be a number, got {v!r}"
-        if v < lo or (lo_open and v == lo) or v > hi:
-            left = "(" if lo_open else "["
-            return f"must be in {left}{lo:g}, {hi:g}], got {v!r}"
-        return None
-    return check
-
-
 def _check_int(lo: int, hi: int):
     def check(v: Any) -> str | None:
         if not isinstance(v, int) or isinstance(v, bool):
@@ -137,16 +122,8 @@ def _check_list(n: int, item):
             return f"must be a list of {n} numbers, got {v!r}"
         if len(v) != n:
             return f"must have {n} values, got {len(v)}"
-        for i, x in enumerate(v):
-            msg = item(x)
-            if msg:
-                return f"[{i}] {msg}"
-        return None
+        return first_item_error(v, item)
     return check
-
-
-def _check_bool(v: Any) -> str | None:
-    return None if isinstance(v, bool) else f"must be true or false, got {v!r}"
 
 
 def _check_choice(choices: tuple[str, ...]):
@@ -155,14 +132,14 @@ def _check_choice(choices: tuple[str, ...]):
     return check
 
 
-_weight = _check_number(0.0, MAX_WEIGHT)
-_angle = _check_number(-100.0, 100.0)
+_weight = number_in(0.0, MAX_WEIGHT)
+_angle = number_in(-100.0, 100.0)
 
 
 def _term_schema(name: str) -> dict[str, Any]:
     return {
         "weight": _weight,
-        "exponent": _check_number(*EXPONENT_RANGE),
+        "exponent": number_in(*EXPONENT_RANGE),
         "components": _check_list(N_COMPONENTS[name], _weight),
     }
 
@@ -175,11 +152,11 @@ SCHEMA: dict[str, dict[str, Any]] = {
     "smooth1": _term_schema("smooth1"),
     "dynamic": {**_term_schema("dynamic"), "alignment": _check_choice(ALIGNMENTS)},
     "climber": {
-        "first_step": _check_number(0.0, 100.0, lo_open=True),
+        "first_step": number_in(0.0, 100.0, lo_open=True),
         "halvings": _check_int(0, 40),
         "passes": _check_int(1, 100),
         "start_pose": _check_list(7, _angle),
-        "stateless": _check_bool,
+        "stateless": check_bool,
     },
 }
 #: Sections that may be left out, and top-level keys beside the sections.

@@ -44,7 +44,7 @@ import tomli_w
 from evo.arm.geometry import DEFAULT_LIMITS
 from evo.atomic import atomic_write_text
 from evo.errors import ConfigError
-from evo.schema import check_sections
+from evo.schema import check_bool, check_sections, first_item_error, is_number, number_in
 from evo.estimator.config import (
     ALIGNMENTS, EXPONENT_RANGE, MAX_WEIGHT, N_COMPONENTS, TERMS, ClimberConfig, EstimatorConfig,
     TermConfig, to_dict,
@@ -113,32 +113,12 @@ class Gene:
 
 # --- declarative validation of a space file ---------------------------------------------
 
-def _num(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _positive_range(lo_limit: float, hi_limit: float):
-    def check(v: Any) -> str | None:
-        if not _num(v):
-            return f"must be a number, got {v!r}"
-        if not lo_limit < v <= hi_limit:
-            return f"must be in ({lo_limit:g}, {hi_limit:g}], got {v!r}"
-        return None
-    return check
+    return number_in(lo_limit, hi_limit, lo_open=True)
 
 
 def _closed_range(lo_limit: float, hi_limit: float):
-    def check(v: Any) -> str | None:
-        if not _num(v):
-            return f"must be a number, got {v!r}"
-        if not lo_limit <= v <= hi_limit:
-            return f"must be in [{lo_limit:g}, {hi_limit:g}], got {v!r}"
-        return None
-    return check
-
-
-def _bool(v: Any) -> str | None:
-    return None if isinstance(v, bool) else f"must be true or false, got {v!r}"
+    return number_in(lo_limit, hi_limit)
 
 
 def _choice_list(item):
@@ -147,11 +127,7 @@ def _choice_list(item):
             return f"must be a list of at least 2 values, got {v!r}"
         if len(set(v)) != len(v):
             return f"must not repeat a value, got {v!r}"
-        for i, x in enumerate(v):
-            msg = item(x)
-            if msg:
-                return f"[{i}] {msg}"
-        return None
+        return first_item_error(v, item)
     return check
 
 
@@ -160,7 +136,7 @@ def _number_or_range(lo_limit: float, hi_limit: float, integer: bool):
     def one(x: Any) -> str | None:
         if integer and (not isinstance(x, int) or isinstance(x, bool)):
             return f"must be an integer, got {x!r}"
-        if not _num(x):
+        if not is_number(x):
             return f"must be a number, got {x!r}"
         if not lo_limit <= x <= hi_limit or (not integer and x == 0):
             return f"must be in {'[' if integer else '('}{lo_limit:g}, {hi_limit:g}], got {x!r}"
@@ -195,10 +171,10 @@ def _stateless(v: Any) -> str | None:
 #: Section -> key -> (checker, required). Cross-key rules (low < high) are in _check_space.
 SPACE_SCHEMA: dict[str, dict[str, tuple[Any, bool]]] = {
     "weights": {"low": (_positive_range(0.0, MAX_WEIGHT), True), "high": (_positive_range(0.0, MAX_WEIGHT), True),
-                "off": (_bool, True)},
+                "off": (check_bool, True)},
     "exponents": {"low": (_closed_range(*EXPONENT_RANGE), False), "high": (_closed_range(*EXPONENT_RANGE), False),
                   "choices": (_choice_list(_closed_range(*EXPONENT_RANGE)), False)},
-    "components": {"search": (_bool, True), "low": (_positive_range(0.0, MAX_WEIGHT), False),
+    "components": {"search": (check_bool, True), "low": (_positive_range(0.0, MAX_WEIGHT), False),
                    "high": (_positive_range(0.0, MAX_WEIGHT), False)},
     "dynamic": {"alignment": (_enum(("search", *ALIGNMENTS)), True)},
     "climber": {"first_step": (_number_or_range(0.0, 100.0, False), True),
