@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig, save_config
+from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
 
 ONES3, ONES7 = (1.0,) * 3, (1.0,) * 7
 
@@ -43,6 +43,8 @@ HANDSET: dict[str, tuple[EstimatorConfig, str]] = {
 
 def write_handset(folder: Path) -> list[Path]:
     """Write every hand-set configuration to ``folder/<name>.toml``."""
+    from evo.estimator.registry import save_config  # lazy: the registry's climber space imports this module
+
     paths = []
     for name, (config, note) in HANDSET.items():
         path = Path(folder) / f"{name}.toml"

@@ -1,18 +1,30 @@
-"""Declarative checks of TOML-shaped data: a schema maps each section to its keys and each
-key to a checker (a function returning an error message or None), optionally paired with
-whether the key is required. Used by estimator configs (:mod:`evo.estimator.config`) and
-search spaces (:mod:`evo.search.space`), so both name the file, section and key alike.
+"""One validation vocabulary for everything a user can hand evo (SPEC §5–6: configs, search
+spaces, run settings, strategy parameters, scenario specs, the evaluator).
+
+A :class:`Constraint` says what a value must be (:class:`Interval`, :class:`OneOf`,
+:class:`IsBool`, :class:`ListOf`, :class:`NumberOrRange`, :class:`Matches`); its
+:meth:`~Constraint.error` returns the message tail ("must be in [0, 1], got 2.0") or None.
+Every error is then formed in one way, naming where the value came from:
+
+- a file's table key: ``"<file>: [<section>] <key> <tail>"`` (:func:`check_sections`);
+- a setting or parameter: ``"<owner>: <key> <tail>"`` or ``"<key> <tail>"`` (:func:`check_fields`).
+
+Each constraint also lists values it must refuse (:meth:`~Constraint.invalid_examples`), so a
+test can generate invalid input from the declarations themselves (tests/test_schema.py).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Mapping
+import re
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, Mapping
 
-from evo.errors import ConfigError
+from evo.errors import ConfigError, EvoError
 
-Checker = Callable[[Any], "str | None"]
-KeySpec = "Checker | tuple[Checker, bool]"
+__all__ = ["Constraint", "Interval", "OneOf", "IsBool", "ListOf", "NumberOrRange", "Matches", "is_number",
+           "number_in", "check_bool", "first_item_error", "check_sections", "check_fields", "check_value"]
 
 
 def is_number(v: Any) -> bool:
@@ -20,22 +32,169 @@ def is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def number_in(lo: float, hi: float, lo_open: bool = False) -> Checker:
-    """A checker for a number in [lo, hi] (or (lo, hi] with ``lo_open``)."""
-    def check(v: Any) -> str | None:
+def _is_int(v: Any) -> bool:
+    import numpy as np
+
+    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
+class Constraint(ABC):
+    """What a value must be."""
+
+    @abstractmethod
+    def error(self, v: Any) -> str | None:
+        """The message tail for an invalid ``v`` ("must be ..., got ..."), or None."""
+
+    @abstractmethod
+    def invalid_examples(self) -> list[Any]:
+        """Values this constraint refuses (for generated tests)."""
+
+    def __call__(self, v: Any) -> str | None:
+        return self.error(v)
+
+
+@dataclass(frozen=True)
+class Interval(Constraint):
+    """A number in a range; ``integer`` asks for an int. Open ends exclude the bound."""
+
+    lo: float = -math.inf
+    hi: float = math.inf
+    lo_open: bool = False
+    hi_open: bool = False
+    integer: bool = False
+
+    def text(self) -> str:
+        return f"{'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}{')' if self.hi_open else ']'}"
+
+    def inside(self, v: float) -> bool:
+        return not (v < self.lo or (self.lo_open and v == self.lo) or v > self.hi or (self.hi_open and v == self.hi))
+
+    def error(self, v: Any) -> str | None:
+        if self.integer:
+            if not _is_int(v):
+                return f"must be an integer, got {v!r}"
+            return None if self.inside(v) else f"must be an integer in {self.text()}, got {v!r}"
         if not is_number(v):
             return f"must be a number, got {v!r}"
-        if v < lo or (lo_open and v == lo) or v > hi:
-            return f"must be in {'(' if lo_open else '['}{lo:g}, {hi:g}], got {v!r}"
+        return None if self.inside(v) else f"must be in {self.text()}, got {v!r}"
+
+    def invalid_examples(self) -> list[Any]:
+        out: list[Any] = ["text", True, None]
+        if not self.integer:
+            out += [math.nan, math.inf]
+        else:
+            out.append((self.lo if math.isfinite(self.lo) else 0) + 0.5)
+        for bound, step, open_ in ((self.lo, -1, self.lo_open), (self.hi, 1, self.hi_open)):
+            if math.isfinite(bound):
+                out.append(int(bound) + step if self.integer else bound + step * max(1.0, abs(bound)))
+                if open_:
+                    out.append(int(bound) if self.integer else float(bound))
+        return out
+
+
+def number_in(lo: float, hi: float, lo_open: bool = False) -> Interval:
+    """A number in [lo, hi] (or (lo, hi] with ``lo_open``)."""
+    return Interval(lo, hi, lo_open=lo_open)
+
+
+@dataclass(frozen=True)
+class OneOf(Constraint):
+    """One of fixed values; a bool never stands for a number or the other way round."""
+
+    choices: tuple[Any, ...]
+
+    def error(self, v: Any) -> str | None:
+        ok = any(v == c and isinstance(v, bool) == isinstance(c, bool) and type(v) is not list for c in self.choices)
+        return None if ok else f"must be one of {', '.join(map(str, self.choices))}; got {v!r}"
+
+    def invalid_examples(self) -> list[Any]:
+        return ["__not_a_choice__", None, [1]]
+
+
+@dataclass(frozen=True)
+class _IsBool(Constraint):
+    def error(self, v: Any) -> str | None:
+        return None if isinstance(v, bool) else f"must be true or false, got {v!r}"
+
+    def invalid_examples(self) -> list[Any]:
+        return ["yes", 1, None]
+
+
+IsBool = _IsBool()
+check_bool = IsBool
+
+
+@dataclass(frozen=True)
+class ListOf(Constraint):
+    """A list of ``n`` items (or at least ``min_len``), each meeting ``item``."""
+
+    item: Constraint
+    n: int | None = None
+    min_len: int = 0
+    unique: bool = False
+    what: str = "numbers"
+
+    def error(self, v: Any) -> str | None:
+        if not isinstance(v, (list, tuple)):
+            return (f"must be a list of {self.n} {self.what}, got {v!r}" if self.n is not None
+                    else f"must be a list of at least {self.min_len} {self.what}, got {v!r}")
+        if self.n is not None and len(v) != self.n:
+            return f"must have {self.n} values, got {len(v)}"
+        if len(v) < self.min_len:
+            return f"must be a list of at least {self.min_len} {self.what}, got {v!r}"
+        msg = first_item_error(v, self.item)
+        if msg:
+            return msg
+        if self.unique and len(set(v)) != len(v):
+            return f"must not repeat a value, got {v!r}"
         return None
-    return check
+
+    def invalid_examples(self) -> list[Any]:
+        good = self.n or max(self.min_len, 1)
+        out: list[Any] = ["text", [], [self.item.invalid_examples()[0]] * good]
+        if self.n is not None:
+            out.append([0] * (self.n + 1))
+        return out
 
 
-def check_bool(v: Any) -> str | None:
-    return None if isinstance(v, bool) else f"must be true or false, got {v!r}"
+@dataclass(frozen=True)
+class NumberOrRange(Constraint):
+    """A single number (a fixed setting) or a ``[low, high]`` pair (a searched range)."""
+
+    item: Interval
+
+    def error(self, v: Any) -> str | None:
+        if isinstance(v, list):
+            if len(v) != 2:
+                return f"a range is a [low, high] pair, got {v!r}"
+            for x in v:
+                msg = self.item.error(x)
+                if msg:
+                    return msg
+            return None if v[0] < v[1] else f"range low must be below high, got {v!r}"
+        return self.item.error(v)
+
+    def invalid_examples(self) -> list[Any]:
+        lo = self.item.lo if math.isfinite(self.item.lo) else 0
+        hi = self.item.hi if math.isfinite(self.item.hi) else lo + 2
+        return [*self.item.invalid_examples(), [lo], [hi, lo]]
 
 
-def first_item_error(values: Any, item: Checker) -> str | None:
+@dataclass(frozen=True)
+class Matches(Constraint):
+    """A string matching ``pattern``; ``what`` says in words what is allowed."""
+
+    pattern: str
+    what: str
+
+    def error(self, v: Any) -> str | None:
+        return None if isinstance(v, str) and re.fullmatch(self.pattern, v) else f"{self.what}, got {v!r}"
+
+    def invalid_examples(self) -> list[Any]:
+        return ["a/b", "", 3]
+
+
+def first_item_error(values: Any, item: Constraint) -> str | None:
     """The first item's error of a list, as "[i] message", or None."""
     for i, x in enumerate(values):
         msg = item(x)
@@ -44,12 +203,27 @@ def first_item_error(values: Any, item: Checker) -> str | None:
     return None
 
 
+def check_value(value: Any, constraint: Constraint, name: str, error: type[EvoError] = ConfigError) -> None:
+    """Raise ``error("<name> <tail>")`` if ``value`` breaks ``constraint``."""
+    msg = constraint.error(value)
+    if msg:
+        raise error(f"{name} {msg}")
+
+
+def check_fields(values: Mapping[str, Any], constraints: Mapping[str, Constraint], owner: str = "",
+                 error: type[EvoError] = ConfigError) -> None:
+    """Check each declared value; the message names ``owner`` (if any) and the key."""
+    for key, constraint in constraints.items():
+        if key in values:
+            check_value(values[key], constraint, f"{owner}: {key}" if owner else key, error)
+
+
 def check_sections(data: Any, schema: Mapping[str, Mapping[str, Any]], source: str,
                    allowed_extra: tuple[str, ...] = ()) -> None:
     """Raise :class:`ConfigError` for anything in ``data`` off ``schema``.
 
     Every schema section must be present as a table; a key is required unless its spec is
-    ``(checker, False)``; unknown sections (beyond ``allowed_extra``) and keys are refused.
+    ``(constraint, False)``; unknown sections (beyond ``allowed_extra``) and keys are refused.
     """
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: expected a table of sections")

@@ -13,7 +13,8 @@ from evo import __version__
 from evo.errors import EvoError
 
 #: Subcommand modules, in the order ``evo --help`` lists them.
-COMMANDS: tuple[str, ...] = ("simulate", "estimate", "evaluate", "evolve", "compare", "export", "quickstart")
+COMMANDS: tuple[str, ...] = ("simulate", "estimate", "evaluate", "evolve", "compare", "export", "convert-run",
+                             "quickstart")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -26,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"evo {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
-        importlib.import_module(f"evo.cli.{name}").register(sub)
+        importlib.import_module(f"evo.cli.{name.replace('-', '_')}").register(sub)
     return parser
 
 

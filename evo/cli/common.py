@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
 from evo.atomic import atomic_path
 from evo.arm.geometry import DEFAULT_GEOMETRY, ArmGeometry
 from evo.errors import ConfigError, EvoError, ScenarioError
-from evo.estimator.config import EstimatorConfig, load_config
+from evo.estimator.registry import load_config
 from evo.fitness.scenario import REGIMES, NoiseSpec, ScenarioSpec
 
 
@@ -61,7 +62,8 @@ def spec_from_args(args: argparse.Namespace) -> ScenarioSpec:
                         geometry=geometry_from_args(args))
 
 
-def read_config(path: str) -> EstimatorConfig:
+def read_config(path: str) -> Any:
+    """A config file of any estimator family."""
     return load_config(Path(path))
 
 

@@ -9,7 +9,7 @@ import pandas as pd
 from evo.arm.geometry import ANGLE_NAMES
 from evo.atomic import atomic_path
 from evo.cli.common import add_geometry_args, check_output, geometry_from_args, read_config
-from evo.estimator.estimator import BASELINES, Estimator, estimate_baseline
+from evo.estimator import BASELINES, make_estimator
 from evo.fitness.frames import read_frames
 from evo.fitness.metrics import metrics_table
 
@@ -35,10 +35,8 @@ def run(args: argparse.Namespace) -> int:
     out = check_output(args.output, (".parquet", ".csv"))
     frames = read_frames(args.frames)
     geometry = geometry_from_args(args)
-    if args.config:
-        est = Estimator(read_config(args.config), geometry).run(frames.t, frames.observed)
-    else:
-        est = estimate_baseline(args.baseline, frames.t, frames.observed, geometry)
+    target = read_config(args.config) if args.config else args.baseline
+    est = make_estimator(target, geometry).run(frames.t, frames.observed)
     df = pd.DataFrame(est, columns=list(ANGLE_NAMES))
     df.insert(0, "t", frames.t)
     with atomic_path(out) as tmp:

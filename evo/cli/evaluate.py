@@ -12,7 +12,7 @@ import pandas as pd
 
 from evo.cli.common import check_output, read_config, write_table
 from evo.errors import ScenarioError
-from evo.estimator.estimator import BASELINES, Estimator, estimate_baseline
+from evo.estimator import BASELINES, estimate
 from evo.fitness.fitness import Fitness, FitnessResult, Objective, score_estimates
 from evo.fitness.metrics import QUANTITIES, UNITS, ErrorSums, error_sums
 from evo.fitness.scenario import REGIMES
@@ -63,7 +63,7 @@ def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str
         fitness = Fitness(scenario_set(set_name, regime, count=count, duration=duration), objective)
         results[regime] = {}
         for name, est in estimators.items():
-            res = fitness.baseline(est) if isinstance(est, str) else fitness.evaluate(est)
+            res = fitness.evaluate(est)
             results[regime][name] = res
             for q in QUANTITIES:
                 rows.append({"set": set_name, "regime": regime, "estimator": name, "quantity": q,
@@ -78,8 +78,7 @@ def evaluate_mocap(estimators: dict[str, object], folder: str | None,
     scenarios = [spec.simulate() for spec in scenario_set("mocap", folder=folder)]
     rows, results = [], {}
     for name, est in estimators.items():
-        estimates = [estimate_baseline(est, sc.frames.t, sc.frames.observed, sc.geometry) if isinstance(est, str)
-                     else Estimator(est, sc.geometry).run(sc.frames.t, sc.frames.observed) for sc in scenarios]
+        estimates = [estimate(est, sc) for sc in scenarios]
         results[name] = score_estimates(scenarios, estimates, objective, "pooled")
         per = [(sc.spec.label, error_sums(sc.frames.angles, e, sc.geometry)) for sc, e in zip(scenarios, estimates)]
         total = sum((s for _, s in per), start=ErrorSums(np.zeros(len(QUANTITIES)), np.zeros(len(QUANTITIES)), 0))
@@ -134,7 +133,10 @@ def run(args: argparse.Namespace) -> int:
         estimators[name] = read_config(path)
     baselines = args.baseline or ([] if args.no_baselines else list(BASELINES))
     for b in dict.fromkeys(baselines):
-        estimators[b] = b
+        name = b
+        while name in estimators:  # a config file may be called zeros.toml
+            name += "'"
+        estimators[name] = b
     if not estimators:
         raise ScenarioError("nothing to evaluate: give --config and/or --baseline")
     if args.scenarios == "mocap":

@@ -1,47 +1,44 @@
 """``evo evolve``: evolve estimator settings for a regime, or across regimes, in a run folder
 that can be resumed (thesis: "Finding optimal algorithm settings"; SPEC §6;
-docs/search.md "Run folders")."""
+docs/search.md "Run folders"). The strategies' flags come from their declared parameters."""
 
 from __future__ import annotations
 
 import argparse
 from dataclasses import replace
-from pathlib import Path
 
 from evo.errors import EvoError
+from evo.estimator.registry import DEFAULT_FAMILY, load_space, searchable_families
 from evo.fitness.fitness import AGGREGATES
+from evo.search.folder import RunFolder
 from evo.search.parallel import BACKENDS
-from evo.search.run import (
-    RUN_REGIMES, STRATEGIES, RunSettings, create_run, read_checkpoint, read_settings, run_search,
-    write_settings,
-)
-from evo.search.space import DEFAULT_SPACE, load_space
+from evo.search.registry import DEFAULT_STRATEGY, STRATEGIES, all_parameters, get_strategy
+from evo.search.run import create_run, run_search
+from evo.search.settings import EXECUTION, RUN_REGIMES, RunSettings
 
-#: Options that only change how (and how long) a run executes; a resume may change them.
-EXECUTION = ("n_jobs", "backend", "scheduler", "generations", "time_budget", "stagnation")
-#: Options fixed by a run's settings.toml once it has started.
-FIXED = ("regime", "population", "seed", "objective", "aggregate", "scenarios_count", "scenario_duration",
-         "scenario_set", "space", "strategy", "elite", "tournament", "no_handset_seeds", "name")
+#: Run settings given by flags of the same name.
+RUN_FLAGS = ("estimator", "regime", "seed", "objective", "aggregate", "scenarios_count", "scenario_duration",
+             "scenario_set", "strategy", "generations", "time_budget", "stagnation", "n_jobs", "backend", "scheduler")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    strategies = "; ".join(f"{n}: {cls.summary}" for n, cls in STRATEGIES.items())
     p = sub.add_parser(
         "evolve", help="evolve estimator settings with a genetic algorithm (resumable runs)",
         description="Search estimator settings that minimise the objective on the training scenarios of a regime "
                     "(or, with --regime all, the mean or worst over fast, medium and slow). Writes runs/NAME/ "
-                    "(settings.toml, history.csv, evaluations.csv, hall_of_fame.csv, best.toml, checkpoint.pkl); "
+                    "(settings.toml, history.csv, evaluations.csv, hall_of_fame.csv, best.toml, checkpoint.json); "
                     "an interrupted run continues with --resume runs/NAME and ends exactly as an uninterrupted "
                     "one would.",
         epilog="Example: evo evolve --regime slow --name slow --generations 20 --population 24 --n-jobs 2",
     )
     p.add_argument("--name", help="the run's folder name under --runs-dir")
     p.add_argument("--resume", metavar="FOLDER", help="continue the run in FOLDER")
+    p.add_argument("--estimator", help=f"estimator family to tune: {', '.join(searchable_families())} "
+                                       f"(default: {DEFAULT_FAMILY})")
     p.add_argument("--regime", help=f"{', '.join(RUN_REGIMES)} (default: all)")
     p.add_argument("--generations", type=int, help="stop after this many generations (default: 60)")
-    p.add_argument("--population", type=int, help="individuals per generation (default: 32)")
-    p.add_argument("--elite", type=int, help="best individuals kept unchanged each generation (default: 2)")
-    p.add_argument("--tournament", type=int, help="tournament size (default: 3)")
-    p.add_argument("--strategy", help=f"search strategy: {', '.join(STRATEGIES)} (default: ga)")
+    p.add_argument("--strategy", help=f"search strategy (default: {DEFAULT_STRATEGY}) — {strategies}")
     p.add_argument("--seed", type=int, help="the search's seed (default: 1)")
     p.add_argument("--no-handset-seeds", action="store_true", default=None,
                    help="do not put the hand-set configurations in the first generation")
@@ -51,7 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="training scenario set: train, train-noisy (held-out noise model), sweep or mocap (default: train)")
     p.add_argument("--scenarios-count", type=int, help="scenarios per regime (default: 3)")
     p.add_argument("--scenario-duration", type=float, metavar="S", help="seconds per scenario (default: 60)")
-    p.add_argument("--space", metavar="FILE", help="a search-space TOML file (default: the built-in space)")
+    p.add_argument("--space", metavar="FILE", help="a search-space TOML file (default: the family's built-in space)")
     p.add_argument("--time-budget", type=float, metavar="S",
                    help="stop before a generation would end past S seconds of run time (default: none)")
     p.add_argument("--stagnation", type=int, metavar="G", help="stop after G generations without improvement (default: 15; 0: never)")
@@ -61,30 +58,47 @@ def register(sub: argparse._SubParsersAction) -> None:
                                                        "default: a local cluster of --n-jobs workers)")
     p.add_argument("--runs-dir", default="runs", metavar="DIR", help="where run folders go (default: runs)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+    g = p.add_argument_group("strategy parameters (each applies to the strategies named)")
+    for name, decls in all_parameters().items():
+        owner, param = decls[0]
+        default = "" if param.default is None else f"; default {param.default}"
+        g.add_argument("--" + name.replace("_", "-"), dest=f"param_{name}", type=param.type, metavar="V",
+                       help=f"{param.help} ({', '.join(s for s, _ in decls)}{default})")
     p.set_defaults(run=run)
+
+
+def _given_params(args: argparse.Namespace) -> dict:
+    return {k[len("param_"):]: v for k, v in vars(args).items() if k.startswith("param_") and v is not None}
 
 
 def _new_settings(args: argparse.Namespace) -> RunSettings:
     if not args.name:
         raise EvoError("give --name NAME for a new run, or --resume FOLDER")
-    space = load_space(args.space) if args.space else DEFAULT_SPACE
-    given = {k: getattr(args, k) for k in ("regime", "population", "seed", "objective", "aggregate",
-                                           "scenarios_count", "scenario_duration", "scenario_set", "strategy",
-                                           "elite", "tournament", "generations", "time_budget", "stagnation",
-                                           "n_jobs", "backend", "scheduler")
-             if getattr(args, k) is not None}
+    given = {k: getattr(args, k) for k in RUN_FLAGS if getattr(args, k) is not None}
     if args.no_handset_seeds:
         given["seed_handset"] = False
-    return RunSettings(name=args.name, space=space, **given)
+    family = given.get("estimator", DEFAULT_FAMILY)
+    params = _given_params(args)
+    cls = get_strategy(given.get("strategy", DEFAULT_STRATEGY))
+    declared = {p.name for p in cls.parameters}
+    for k in params:
+        if k not in declared:
+            raise EvoError(f"--{k.replace('_', '-')} is not a parameter of strategy {cls.name!r} "
+                           f"(its parameters: {', '.join(sorted(declared)) or 'none'})")
+    space = load_space(args.space, family) if args.space else None
+    return RunSettings(name=args.name, space=space, strategy_params=tuple(params.items()), **given)
 
 
-def _resumed_settings(args: argparse.Namespace) -> tuple[Path, RunSettings]:
-    folder = Path(args.resume)
-    settings = read_settings(folder)
-    fixed = [k for k in FIXED if getattr(args, k, None) is not None]
+def _resumed_settings(args: argparse.Namespace) -> tuple[RunFolder, RunSettings]:
+    folder = RunFolder(args.resume)
+    settings = folder.settings()
+    fixed = [k for k in RUN_FLAGS if k not in EXECUTION and getattr(args, k) is not None]
+    fixed += [k for k in ("space", "name") if getattr(args, k) is not None]
+    fixed += ["no_handset_seeds"] if args.no_handset_seeds else []
+    fixed += list(_given_params(args))
     if fixed:
         opts = ", ".join("--" + k.replace("_", "-") for k in fixed)
-        raise EvoError(f"{folder}: {opts} cannot change on --resume (fixed by {folder / 'settings.toml'})")
+        raise EvoError(f"{folder.path}: {opts} cannot change on --resume (fixed by {folder.file('settings.toml')})")
     changes = {k: getattr(args, k) for k in EXECUTION if getattr(args, k) is not None}
     return folder, replace(settings, **changes)
 
@@ -93,11 +107,9 @@ def run(args: argparse.Namespace) -> int:
     if args.resume and args.name:
         raise EvoError("give either --name (a new run) or --resume (an existing one), not both")
     if args.resume:
-        folder, settings = _resumed_settings(args)
-        # Refuse a missing or damaged checkpoint before anything in the folder is touched.
-        read_checkpoint(folder / "checkpoint.pkl")
-        if settings != read_settings(folder):
-            write_settings(folder, settings)   # new stopping/execution settings only
+        rf, settings = _resumed_settings(args)
+        rf.read_checkpoint()  # a missing or damaged checkpoint is refused before anything is touched
+        folder = rf.path
     else:
         settings = _new_settings(args)
         folder = create_run(settings, args.runs_dir)

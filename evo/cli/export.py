@@ -5,16 +5,16 @@ exported as files that the live tools load"; docs/search.md "Export")."""
 from __future__ import annotations
 
 import argparse
-import csv
 import datetime as dt
 import subprocess
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from evo import __version__
 from evo.errors import EvoError
-from evo.estimator.config import EstimatorConfig, load_config, save_config
-from evo.search.run import hall_columns, read_settings
+from evo.estimator.registry import load_config, save_config
+from evo.search.folder import RunFolder
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -41,30 +41,24 @@ def git_commit(cwd: Path | None = None) -> str:
     return out.stdout.strip() if out.returncode == 0 else ""
 
 
-def exported_config(folder: Path, rank: int = 1) -> EstimatorConfig:
+def exported_config(folder: Path, rank: int = 1) -> Any:
     """The config of hall-of-fame rank ``rank`` of a run, with provenance."""
-    folder = Path(folder)
-    settings = read_settings(folder)
-    path = folder / "hall_of_fame.csv"
-    if not path.is_file():
-        raise EvoError(f"{folder}: no hall_of_fame.csv yet (no generation has finished)")
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    want = hall_columns(settings.space)
-    if not rows or rows[0] != want:
-        raise EvoError(f"{path}: line 1: columns do not match the run's search space")
-    if rank < 1 or rank > len(rows) - 1:
-        raise EvoError(f"{path}: rank {rank} asked, the hall of fame holds ranks 1..{len(rows) - 1}")
-    row = dict(zip(want, rows[rank]))
+    rf = RunFolder(folder)
+    settings = rf.settings()
+    codec = settings.space
+    rows = rf.hall_of_fame(codec.genes.names)
+    if rank < 1 or rank > len(rows):
+        raise EvoError(f"{rf.file('hall_of_fame.csv')}: rank {rank} asked, the hall of fame holds ranks 1..{len(rows)}")
+    row = rows[rank - 1]
     try:
-        genome = [float(row[n]) for n in settings.space.names]
-        score = float(row["score"])
-    except ValueError as exc:
-        raise EvoError(f"{path}: line {rank + 1}: {exc}") from None
-    config = settings.space.decode(genome)
+        config = codec.decode(row["genome"])
+    except EvoError as exc:
+        raise EvoError(f"{rf.file('hall_of_fame.csv')}: line {rank + 1}: {exc}") from None
+    trained = ",".join(settings.regimes) if settings.scenario_set in ("train", "train-noisy") else settings.scenario_set
     provenance = {
-        "run": settings.name, "rank": str(rank), "generation": row["generation"], "score": repr(score),
-        "objective": settings.objective, "aggregate": settings.aggregate, "regimes": ",".join(settings.regimes),
+        "family": settings.estimator,
+        "run": settings.name, "rank": str(rank), "generation": str(row["generation"]), "score": repr(row["score"]),
+        "objective": settings.objective, "aggregate": settings.aggregate, "regimes": trained,
         "scenario_set": settings.scenario_set,
         "scenarios": f"{settings.scenarios_count} x {settings.scenario_duration:g} s per regime",
         "evo_version": __version__, "git_commit": git_commit() or "unknown",

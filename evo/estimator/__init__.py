@@ -1,13 +1,21 @@
-"""The causal pose estimator (thesis: "Algorithm implementation"; SPEC §5)."""
+"""The causal pose estimators and their families (thesis: "Algorithm implementation"; SPEC §5).
 
-from evo.estimator.config import (
-    TERMS, ClimberConfig, EstimatorConfig, TermConfig, dumps_config, from_dict, load_config,
-    save_config, to_dict,
+:mod:`.family` is the protocol, :mod:`.registry` the families by name and the shared paths
+(config files, :func:`estimate`); :mod:`.climber` is the thesis's estimator (config, space,
+kernel), :mod:`.baselines` the two baselines.
+"""
+
+from evo.estimator.baselines import BASELINES, BaselineConfig
+from evo.estimator.config import TERMS, ClimberConfig, EstimatorConfig, TermConfig, from_dict, to_dict
+from evo.estimator.estimator import Estimator, gravity_only
+from evo.estimator.registry import (
+    FAMILIES, config_from_dict, config_to_dict, dumps_config, estimate, family_of, get_family, load_config,
+    load_space, make_estimator, register_family, save_config, save_space,
 )
-from evo.estimator.estimator import BASELINES, Estimator, estimate_baseline, gravity_only
 
 __all__ = [
-    "TERMS", "ClimberConfig", "EstimatorConfig", "TermConfig", "dumps_config", "from_dict",
-    "load_config", "save_config", "to_dict", "BASELINES", "Estimator", "estimate_baseline",
-    "gravity_only",
+    "BASELINES", "BaselineConfig", "TERMS", "ClimberConfig", "EstimatorConfig", "TermConfig", "from_dict",
+    "to_dict", "Estimator", "gravity_only", "FAMILIES", "config_from_dict", "config_to_dict", "dumps_config",
+    "estimate", "family_of", "get_family", "load_config", "load_space", "make_estimator", "register_family",
+    "save_config", "save_space",
 ]

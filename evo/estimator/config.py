@@ -9,25 +9,22 @@ smooth0 and smooth1). The weight multiplies after the exponent, so that the thes
 "squared constraint with w = 0.05" is ``0.05 · e_t²`` (its note that the squared weight is
 about the square of the linear one only holds that way).
 
-Validation is declared once, in :data:`SCHEMA`; TOML files are read with ``tomllib`` and
-written with ``tomli_w`` atomically. Every error names the file and the key.
+Validation is declared once, in :data:`SCHEMA`; every error names the file and the key.
+Files are read and written by :mod:`evo.estimator.registry` (any family) through
+:mod:`evo.tomlfile`.
 """
 
 from __future__ import annotations
 
 import math
-import re
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
-import tomli_w
-
 from evo.arm.geometry import DEFAULT_LIMITS, JointLimits
-from evo.atomic import atomic_write_text
+from evo.tomlfile import dumps_toml
 from evo.errors import ConfigError
-from evo.schema import check_bool, check_sections, first_item_error, number_in
+from evo.schema import IsBool, Interval, ListOf, OneOf, check_sections, number_in
 
 TERMS: tuple[str, ...] = ("static", "domain", "smooth0", "smooth1", "dynamic")
 #: Number of components of each term: sensors (3) or angles (7).
@@ -106,32 +103,6 @@ class EstimatorConfig:
 
 # --- declarative validation -------------------------------------------------------------
 
-def _check_int(lo: int, hi: int):
-    def check(v: Any) -> str | None:
-        if not isinstance(v, int) or isinstance(v, bool):
-            return f"must be an integer, got {v!r}"
-        if not lo <= v <= hi:
-            return f"must be in [{lo}, {hi}], got {v!r}"
-        return None
-    return check
-
-
-def _check_list(n: int, item):
-    def check(v: Any) -> str | None:
-        if not isinstance(v, (list, tuple)):
-            return f"must be a list of {n} numbers, got {v!r}"
-        if len(v) != n:
-            return f"must have {n} values, got {len(v)}"
-        return first_item_error(v, item)
-    return check
-
-
-def _check_choice(choices: tuple[str, ...]):
-    def check(v: Any) -> str | None:
-        return None if v in choices else f"must be one of {', '.join(choices)}; got {v!r}"
-    return check
-
-
 _weight = number_in(0.0, MAX_WEIGHT)
 _angle = number_in(-100.0, 100.0)
 
@@ -140,32 +111,35 @@ def _term_schema(name: str) -> dict[str, Any]:
     return {
         "weight": _weight,
         "exponent": number_in(*EXPONENT_RANGE),
-        "components": _check_list(N_COMPONENTS[name], _weight),
+        "components": ListOf(_weight, N_COMPONENTS[name]),
     }
 
 
 #: Section -> key -> checker. Every key is required; no other key is allowed.
 SCHEMA: dict[str, dict[str, Any]] = {
     "static": _term_schema("static"),
-    "domain": {**_term_schema("domain"), "lower": _check_list(7, _angle), "upper": _check_list(7, _angle)},
+    "domain": {**_term_schema("domain"), "lower": ListOf(_angle, 7), "upper": ListOf(_angle, 7)},
     "smooth0": _term_schema("smooth0"),
     "smooth1": _term_schema("smooth1"),
-    "dynamic": {**_term_schema("dynamic"), "alignment": _check_choice(ALIGNMENTS)},
+    "dynamic": {**_term_schema("dynamic"), "alignment": OneOf(ALIGNMENTS)},
     "climber": {
         "first_step": number_in(0.0, 100.0, lo_open=True),
-        "halvings": _check_int(0, 40),
-        "passes": _check_int(1, 100),
-        "start_pose": _check_list(7, _angle),
-        "stateless": check_bool,
+        "halvings": Interval(0, 40, integer=True),
+        "passes": Interval(1, 100, integer=True),
+        "start_pose": ListOf(_angle, 7),
+        "stateless": IsBool,
     },
 }
 #: Sections that may be left out, and top-level keys beside the sections.
 OPTIONAL_SECTIONS = ("provenance",)
-TOP_KEYS = ("format",)
+TOP_KEYS = ("format", "family")
 
 
 def validate(data: dict[str, Any], source: str) -> None:
     """Raise :class:`ConfigError` naming ``source`` and the key for anything off-schema."""
+    if isinstance(data, dict) and data.get("family", "climber") != "climber":
+        raise ConfigError(f"{source}: family: a config of estimator family {data['family']!r}, "
+                          f"not of the climber")
     if isinstance(data, dict) and "format" in data and data["format"] != FORMAT:
         raise ConfigError(f"{source}: format: this evo reads format {FORMAT}, got {data['format']!r}")
     check_sections(data, SCHEMA, source, allowed_extra=(*OPTIONAL_SECTIONS, *TOP_KEYS))
@@ -219,36 +193,5 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> EstimatorConfig
     )
 
 
-def load_config(path: Path | str) -> EstimatorConfig:
-    """Read a TOML config file."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such config file") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-    return from_dict(data, str(path))
-
-
-def _inline_arrays(text: str) -> str:
-    # tomli_w puts one array item a line; configs read better with a list on one line.
-    return re.sub(r"\[\n((?:    [^\n]*,\n)+)\]",
-                  lambda m: "[" + ", ".join(x.strip().rstrip(",") for x in m.group(1).splitlines()) + "]",
-                  text)
-
-
 def dumps_config(config: EstimatorConfig, header: str = "") -> str:
-    body = _inline_arrays(tomli_w.dumps(to_dict(config)))
-    if header:
-        body = "".join(f"# {line}\n" for line in header.splitlines()) + "\n" + body
-    return body
-
-
-def save_config(config: EstimatorConfig, path: Path | str, header: str = "") -> None:
-    """Write a config as TOML, atomically."""
-    atomic_write_text(Path(path), dumps_config(config, header))
+    return dumps_toml(to_dict(config), header)

@@ -1,6 +1,6 @@
 """The pose estimator as users call it: batch over a stream, or streaming frame by frame
-(thesis: "Algorithm implementation"; SPEC §5), plus the two baselines of the thesis's
-Appendix A: the all-zeros answer and gravity-only.
+(thesis: "Algorithm implementation"; SPEC §5) (the gravity-only baseline's config is
+here too; the baselines themselves are :mod:`evo.estimator.baselines`).
 
 Both uses run the compiled kernel on the same stream memory, so feeding a stream one frame
 at a time gives exactly the angles of one batch call, and never looks at a later reading.
@@ -16,9 +16,6 @@ from evo.arm.geometry import DEFAULT_GEOMETRY, ArmGeometry
 from evo.estimator import kernel, reference
 from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
 from evo.estimator.model import make_params
-
-BASELINES: tuple[str, ...] = ("zeros", "gravity")
-
 
 def gravity_only() -> EstimatorConfig:
     """The static term alone, no constraints: the thesis's "free form" gravity baseline."""
@@ -77,13 +74,3 @@ class Estimator:
         out = kernel.estimate(t, readings, self._params, self._memory)
         self._last_t = float(t[-1]) if len(t) else None
         return out
-
-
-def estimate_baseline(name: str, t: np.ndarray, readings: np.ndarray,
-                      geometry: ArmGeometry = DEFAULT_GEOMETRY) -> np.ndarray:
-    """Angles of a baseline: "zeros" (the predefined answer) or "gravity" (static term alone)."""
-    if name == "zeros":
-        return np.zeros((len(t), 7))
-    if name == "gravity":
-        return Estimator(gravity_only(), geometry).run(t, readings)
-    raise ValueError(f"unknown baseline {name!r}; known: {', '.join(BASELINES)}")

@@ -14,13 +14,13 @@ parallel workers run.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Iterable, Sequence
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 
 from evo.errors import ConfigError
-from evo.estimator.config import EstimatorConfig
-from evo.estimator.estimator import Estimator, estimate_baseline
+from evo.schema import OneOf, check_value
+from evo.estimator.registry import estimate
 from evo.fitness.metrics import QUANTITIES, STATISTICS, ErrorSums, error_sums
 from evo.fitness.scenario import Scenario, ScenarioSpec
 
@@ -35,10 +35,8 @@ class Objective:
     statistic: str = "mae"
 
     def __post_init__(self) -> None:
-        if self.quantity not in QUANTITIES:
-            raise ConfigError(f"objective quantity must be one of {', '.join(QUANTITIES)}; got {self.quantity!r}")
-        if self.statistic not in STATISTICS:
-            raise ConfigError(f"objective statistic must be mae or mse; got {self.statistic!r}")
+        check_value(self.quantity, OneOf(QUANTITIES), "objective quantity")
+        check_value(self.statistic, OneOf(STATISTICS), "objective statistic")
 
     @property
     def name(self) -> str:
@@ -78,8 +76,7 @@ def _aggregate(values: Iterable[float], how: str) -> float:
 def score_estimates(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray],
                     objective: Objective = Objective(), aggregate: str = "mean") -> FitnessResult:
     """Score given estimates (one (N, 7) array per scenario)."""
-    if aggregate not in AGGREGATES:
-        raise ConfigError(f"aggregate must be one of {', '.join(AGGREGATES)}; got {aggregate!r}")
+    check_value(aggregate, OneOf(AGGREGATES), "aggregate")
     per: dict[str, ErrorSums] = {}
     groups: dict[str, ErrorSums] = {}
     for sc, est in zip(scenarios, estimates):
@@ -95,11 +92,11 @@ def score_estimates(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarra
                          scenarios={k: v.value(q, s) for k, v in per.items()})
 
 
-def score(config: EstimatorConfig, scenarios: Sequence[Scenario], objective: Objective = Objective(),
+def score(target: Any, scenarios: Sequence[Scenario], objective: Objective = Objective(),
           aggregate: str = "mean") -> FitnessResult:
-    """Run the estimator with ``config`` on every scenario and score it: a pure function."""
-    estimates = [Estimator(config, sc.geometry).run(sc.frames.t, sc.frames.observed) for sc in scenarios]
-    return score_estimates(scenarios, estimates, objective, aggregate)
+    """Run ``target`` (a config of any estimator family, or a baseline's name) on every
+    scenario and score it: a pure function."""
+    return score_estimates(scenarios, [estimate(target, sc) for sc in scenarios], objective, aggregate)
 
 
 class Fitness:
@@ -116,8 +113,7 @@ class Fitness:
                  aggregate: str = "mean") -> None:
         if not specs:
             raise ConfigError("a fitness needs at least one scenario")
-        if aggregate not in AGGREGATES:
-            raise ConfigError(f"aggregate must be one of {', '.join(AGGREGATES)}; got {aggregate!r}")
+        check_value(aggregate, OneOf(AGGREGATES), "aggregate")
         self.specs = tuple(specs)
         self.objective = Objective.parse(objective) if isinstance(objective, str) else objective
         self.aggregate = aggregate
@@ -133,13 +129,13 @@ class Fitness:
     def frames(self) -> int:
         return sum(len(s) for s in self.scenarios)
 
-    def evaluate(self, config: EstimatorConfig) -> FitnessResult:
-        return score(config, self.scenarios, self.objective, self.aggregate)
+    def evaluate(self, target: Any) -> FitnessResult:
+        """The score of a config of any family, or of a baseline by name."""
+        return score(target, self.scenarios, self.objective, self.aggregate)
 
     def baseline(self, name: str) -> FitnessResult:
         """The score of a baseline ("zeros" or "gravity")."""
-        est = [estimate_baseline(name, sc.frames.t, sc.frames.observed, sc.geometry) for sc in self.scenarios]
-        return score_estimates(self.scenarios, est, self.objective, self.aggregate)
+        return self.evaluate(name)
 
-    def __call__(self, config: EstimatorConfig) -> float:
+    def __call__(self, config: Any) -> float:
         return self.evaluate(config).score

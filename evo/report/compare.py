@@ -5,8 +5,8 @@ Each scenario set is simulated once, in this process, and the same scenarios go 
 contender. The work is one task per (set, regime, contender), plus one per (fixed movement
 time T of the "sweep" set, contender) for the error-against-T figure; joblib's loky workers
 run the tasks in parallel and the results come back in submission order, so the table is the
-same whatever ``n_jobs`` is. A worker runs :func:`evo.fitness.fitness.score` (a pure function
-of its arguments) or, for a baseline, :func:`evo.estimator.estimator.estimate_baseline`.
+same whatever ``n_jobs`` is. A worker runs :func:`evo.estimator.registry.estimate` and scores the
+estimates (a pure function of its arguments), for configs of any family and baselines alike.
 
 The output is a tidy table: one row per (set, regime, contender) with the contender's kind,
 the objective's score and every metric of :attr:`evo.fitness.fitness.FitnessResult.breakdown`.
@@ -17,16 +17,15 @@ from __future__ import annotations
 import re
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import pandas as pd
 from joblib import Parallel, delayed
 
 from evo.errors import ScenarioError
-from evo.estimator.config import EstimatorConfig
-from evo.estimator.estimator import Estimator, estimate_baseline
-from evo.fitness.fitness import AGGREGATES, FitnessResult, Objective, score, score_estimates
+from evo.estimator.registry import estimate
+from evo.fitness.fitness import AGGREGATES, FitnessResult, Objective, score_estimates
 from evo.fitness.metrics import frame_errors, wrap_angle
 from evo.fitness.scenario import REGIMES, Scenario
 from evo.fitness.scenarios import scenario_set
@@ -184,24 +183,19 @@ def sweep_specs(settings: CompareSettings) -> dict[float, list]:
     return dict(sorted((_group_time(g, v), v) for g, v in groups.items()))
 
 
-def evaluate(target: EstimatorConfig | str, scenarios: Sequence[Scenario], objective: Objective,
+def evaluate(target: Any, scenarios: Sequence[Scenario], objective: Objective,
              aggregate: str, keep: bool = False) -> tuple[FitnessResult, list[np.ndarray] | None]:
     """One task: score a config or a baseline on scenarios (what a worker runs; pure).
 
     Args:
-        target: an estimator configuration or a baseline name ("zeros", "gravity").
+        target: a configuration of any estimator family (a baseline is one, too).
         scenarios: simulated scenarios.
         objective: the score's objective.
         aggregate: how group scores combine.
         keep: also return the estimates (one (N, 7) array per scenario), for the distribution figures.
     """
-    if isinstance(target, EstimatorConfig) and not keep:
-        return score(target, scenarios, objective, aggregate), None
-    if isinstance(target, EstimatorConfig):
-        # The same two steps as ``score``, keeping the estimates in between.
-        est = [Estimator(target, sc.geometry).run(sc.frames.t, sc.frames.observed) for sc in scenarios]
-    else:
-        est = [estimate_baseline(target, sc.frames.t, sc.frames.observed, sc.geometry) for sc in scenarios]
+    # The same two steps as ``score``, keeping the estimates in between.
+    est = [estimate(target, sc) for sc in scenarios]
     return score_estimates(scenarios, est, objective, aggregate), (est if keep else None)
 
 

@@ -2,23 +2,24 @@
 configuration files, run folders of ``evo evolve``, the hand-set configurations and the two
 baselines.
 
-A run folder is a folder with a ``best.toml`` (the best configuration of the run); it is
-named by the folder, and its ``settings.toml`` says which regime it was evolved for and its
-``history.csv`` gives the fitness-over-generations figure. Anything that is neither a
+A run folder is a folder with a ``best.toml`` (the best configuration of the run) and a
+``settings.toml``, read through :class:`~evo.search.folder.RunFolder`; it is named by the
+folder, its settings say which regime it was evolved for and its ``history.csv`` gives the
+fitness-over-generations figure. Anything that is neither a
 ``.toml`` file nor such a folder is refused with one error naming it.
 """
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 from evo.errors import ConfigError
-from evo.estimator.config import EstimatorConfig, load_config
-from evo.estimator.estimator import BASELINES
+from evo.estimator.baselines import BASELINES, BaselineConfig
+from evo.estimator.registry import load_config
 from evo.handset import HANDSET
+from evo.search.folder import RunFolder
 
 KINDS: tuple[str, ...] = ("baseline", "handset", "evolved", "config")
 #: The configuration every evolved run is compared with for S1, unless its settings name another.
@@ -32,11 +33,12 @@ class Contender:
     Attributes:
         name: its label in tables and figures (a run's folder name, a file's stem, a baseline's name).
         kind: "baseline", "handset", "evolved" (a run folder) or "config" (a TOML file).
-        config: the estimator configuration (None for a baseline).
+        config: the estimator configuration, of any family (None for a baseline).
         baseline: the baseline name ("zeros" or "gravity") or None.
         source: where it came from (a path, or "evo.handset").
         evolved_for: the regime a run was evolved for (runs only; None when unknown).
-        evolved_from: the configuration a run started from (runs only), for S1.
+        evolved_from: the configuration a run started from (runs seeded with the hand-set
+            configs: the thesis's initial one), for S1.
         objective: the objective a run was evolved on (runs only; None when unknown).
         trained_on: the scenario set a run trained on (runs only; None when unknown).
         history: the run's history.csv, if it has one.
@@ -44,7 +46,7 @@ class Contender:
 
     name: str
     kind: str
-    config: EstimatorConfig | None = None
+    config: Any = None
     baseline: str | None = None
     source: str = ""
     evolved_for: str | None = None
@@ -54,61 +56,27 @@ class Contender:
     history: Path | None = None
 
     @property
-    def target(self) -> EstimatorConfig | str:
-        """What a worker runs: a config, or a baseline's name."""
-        return self.config if self.config is not None else self.baseline  # type: ignore[return-value]
-
-
-def _find_key(data: dict[str, Any], key: str) -> Any:
-    """``key`` at the top of a settings file or in one of its tables (the layout is the search's)."""
-    if key in data:
-        return data[key]
-    for value in data.values():
-        if isinstance(value, dict) and key in value:
-            return value[key]
-    return None
-
-
-def _objective_name(value: Any) -> str | None:
-    """"positions_mae", or {quantity = "positions", statistic = "mae"}, as a name."""
-    if isinstance(value, str):
-        return value
-    if isinstance(value, dict) and "quantity" in value:
-        return f"{value['quantity']}_{value.get('statistic', 'mae')}"
-    return None
-
-
-def read_settings(path: Path) -> dict[str, Any]:
-    """A run's settings.toml as a dict ({} when the run has none)."""
-    if not path.is_file():
-        return {}
-    try:
-        return tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    def target(self) -> Any:
+        """What a worker runs: the config (for a baseline, its :class:`BaselineConfig`)."""
+        return self.config if self.config is not None else BaselineConfig(self.baseline)  # type: ignore[arg-type]
 
 
 def run_contender(folder: Path) -> Contender:
-    """The contender of a run folder: its best.toml, named by the folder."""
-    folder = Path(folder)
-    best = folder / "best.toml"
-    if not best.is_file():
-        if (folder / "settings.toml").is_file():
+    """The contender of a run folder (read through :class:`~evo.search.folder.RunFolder`): its
+    best.toml, named by the folder, with what its settings say it was evolved for."""
+    rf = RunFolder(folder)
+    if not rf.path.is_dir():
+        raise ConfigError(f"{folder}: no such run folder")
+    if not rf.file("best.toml").is_file():
+        if rf.file("settings.toml").is_file():
             raise ConfigError(f"{folder}: the run has no best.toml yet (no generation has finished)")
         raise ConfigError(f"{folder}: not a run folder (it has no best.toml)")
-    settings = read_settings(folder / "settings.toml")
-    regime = _find_key(settings, "regime")
-    start = _find_key(settings, "start")
-    objective = _find_key(settings, "objective")
-    trained_on = _find_key(settings, "scenario_set")
-    # "start" may be a path to a TOML; the comparison knows configurations by name.
-    start_name = Path(str(start)).stem if isinstance(start, str) and start else DEFAULT_START
-    history = folder / "history.csv"
+    settings = rf.settings()
+    history = rf.file("history.csv")
     return Contender(
-        name=folder.resolve().name, kind="evolved", config=load_config(best), source=str(folder),
-        evolved_for=str(regime) if isinstance(regime, str) else None, evolved_from=start_name,
-        objective=_objective_name(objective),
-        trained_on=str(trained_on) if isinstance(trained_on, str) else None,
+        name=rf.path.resolve().name, kind="evolved", config=load_config(rf.file("best.toml")), source=str(folder),
+        evolved_for=settings.regime, evolved_from=DEFAULT_START,
+        objective=settings.objective, trained_on=settings.scenario_set,
         history=history if history.is_file() else None,
     )
 

@@ -7,20 +7,24 @@ The public life of a strategy is fixed here, in the base class:
     strategy.tell(genomes, scores)     # their scores (lower is better), same order
 
 Subclasses fill in ``_internal_ask`` / ``_internal_tell`` (and ``_internal_state`` /
-``_load_internal_state`` for their own state). The base class checks the contract (one
-``tell`` per ``ask``, the same genomes back, one score each), keeps the hall of fame and
-the counters, and owns the ONE ``numpy.random.Generator`` all randomness goes through, so
-``state_dict()`` (which holds ``rng.bit_generator.state``) captures everything a
-continuation depends on: a strategy restored from it asks exactly what the original would.
+``_load_internal_state`` for their own state, as plain JSON data). The base class checks the
+contract (one ``tell`` per ``ask``, the same genomes back, one score each), keeps the hall of
+fame and the counters, and owns the ONE ``numpy.random.Generator`` all randomness goes
+through, so :meth:`Strategy.state_dict` (which holds ``rng.bit_generator.state``) captures
+everything a continuation depends on, as plain data (lists, numbers, strings).
 
-Parameters are validated declaratively: each subclass lists its parameters and their
-checkers in ``_parameter_constraints``; :meth:`Strategy._validate_params` runs them all.
+Each strategy declares its parameters once, in ``parameters`` (:class:`Param`: name,
+default, :mod:`evo.schema` constraint, help). Validation, :meth:`Strategy.params`, the
+``evo evolve`` flags and the per-strategy table of a run's ``settings.toml`` all come from
+that declaration. A strategy sees only a :class:`~evo.search.genes.GeneSpace`; what "the
+same genome" means for the hall of fame is a ``key`` function handed in (an estimator
+family's codec provides it).
 """
 
 from __future__ import annotations
 
 import copy
-import math
+import json
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, Sequence
@@ -28,25 +32,36 @@ from typing import Any, Callable, ClassVar, Sequence
 import numpy as np
 
 from evo.errors import ConfigError
-from evo.search.space import SearchSpace
+from evo.schema import Constraint, Interval, check_value
+from evo.search.genes import GeneSpace
 
 
-# --- declarative parameter checks -------------------------------------------------------
+@dataclass(frozen=True)
+class Param:
+    """A strategy parameter, declared once.
 
-def int_in(lo: int, hi: float = math.inf) -> Callable[[Any], str | None]:
-    def check(v: Any) -> str | None:
-        if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or not lo <= v <= hi:
-            return f"must be an integer in [{lo}, {hi:g}], got {v!r}"
-        return None
-    return check
+    Attributes:
+        name: the keyword (and ``--name-with-dashes`` flag, and settings key).
+        default: its value when not given; None: derived by the strategy (e.g. from the space).
+        constraint: what a given value must be.
+        help: one line for ``--help`` and the docs.
+    """
+
+    name: str
+    default: Any
+    constraint: Constraint
+    help: str
+
+    @property
+    def type(self) -> type:
+        return int if isinstance(self.constraint, Interval) and self.constraint.integer else float
 
 
-def float_in(lo: float, hi: float) -> Callable[[Any], str | None]:
-    def check(v: Any) -> str | None:
-        if not isinstance(v, (int, float)) or isinstance(v, bool) or not (math.isfinite(v) and lo <= v <= hi):
-            return f"must be a number in [{lo:g}, {hi:g}], got {v!r}"
-        return None
-    return check
+#: Parameters every strategy takes (given by the run, not by a strategy's table).
+BASE_PARAMETERS: tuple[Param, ...] = (
+    Param("seed", 0, Interval(0, 2**63 - 1, integer=True), "the seed of the strategy's random generator"),
+    Param("hall_of_fame", 10, Interval(1, 10_000, integer=True), "distinct best genomes kept"),
+)
 
 
 # --- hall of fame -----------------------------------------------------------------------
@@ -62,15 +77,21 @@ class Entry:
     key: str
 
 
+def exact_key(genome: Sequence[float]) -> str:
+    """The default meaning of a genome: its exact values."""
+    return repr(tuple(float(v) for v in genome))
+
+
 class HallOfFame:
     """The best ``size`` distinct genomes ever told, with their scores.
 
-    "Distinct" is by decoded config (:meth:`SearchSpace.key`): two genomes that differ only
-    in a dormant gene are the same entry. Ties keep the earlier entry first.
+    "Distinct" is by ``key(genome)`` (for an estimator's codec: the decoded config, so two
+    genomes that differ only in a dormant gene are the same entry). Ties keep the earlier
+    entry first.
     """
 
-    def __init__(self, space: SearchSpace, size: int = 10) -> None:
-        self.space, self.size = space, size
+    def __init__(self, size: int = 10, key: Callable[[Sequence[float]], str] = exact_key) -> None:
+        self.size, self.key = size, key
         self.entries: list[Entry] = []
 
     def update(self, genomes: Sequence[np.ndarray], scores: Sequence[float], generation: int) -> None:
@@ -78,7 +99,7 @@ class HallOfFame:
         for i, (g, s) in enumerate(zip(genomes, scores)):
             if self.entries and len(self.entries) >= self.size and not s < self.entries[-1].score:
                 continue
-            key = self.space.key(g)
+            key = self.key(g)
             if key in known:
                 continue
             known.add(key)
@@ -92,49 +113,70 @@ class HallOfFame:
     def best(self) -> Entry | None:
         return self.entries[0] if self.entries else None
 
-    def state(self) -> list[tuple]:
-        return [(e.score, e.genome, e.generation, e.index, e.key) for e in self.entries]
+    def state(self) -> list[list[Any]]:
+        return [[e.score, list(e.genome), e.generation, e.index, e.key] for e in self.entries]
 
-    def load(self, state: list[tuple]) -> None:
-        self.entries = [Entry(float(s), tuple(g), int(gen), int(i), k) for s, g, gen, i, k in state]
+    def load(self, state: list[Any]) -> None:
+        self.entries = [Entry(float(s), tuple(float(v) for v in g), int(gen), int(i), str(k))
+                        for s, g, gen, i, k in state]
+
+
+def as_list(a: np.ndarray | None) -> list | None:
+    """A numpy array as nested lists of Python numbers (JSON data), or None."""
+    return None if a is None else np.asarray(a).tolist()
+
+
+def as_array(v: Any) -> np.ndarray | None:
+    return None if v is None else np.array(v, dtype=float)
+
+
+def plain(data: Any) -> Any:
+    """``data`` as it reads back from JSON (tuples become lists), for comparisons."""
+    return json.loads(json.dumps(data))
 
 
 # --- the interface ----------------------------------------------------------------------
 
 class Strategy(ABC):
-    """A search strategy over a :class:`SearchSpace` (see the module docstring).
+    """A search strategy over a :class:`GeneSpace` (see the module docstring).
 
     Args:
-        space: the search space.
+        space: the gene space.
         seed: the seed of the strategy's one random generator.
         hall_of_fame: how many distinct best genomes to keep.
+        seeds: genomes asked first (e.g. the hand-set configs), in order.
+        key: what makes two genomes the same for the hall of fame.
+        **params: the strategy's declared ``parameters``.
     """
 
-    #: Short name, used in settings files and checkpoints.
+    #: Short name, used in settings files, checkpoints and ``--strategy``.
     name: ClassVar[str] = "strategy"
-    #: parameter -> checker returning an error message or None.
-    _parameter_constraints: ClassVar[dict[str, Callable[[Any], str | None]]] = {
-        "seed": int_in(0, 2**63 - 1),
-        "hall_of_fame": int_in(1, 10_000),
-    }
+    #: One line for ``evo evolve --help``.
+    summary: ClassVar[str] = ""
+    #: The strategy's own parameters.
+    parameters: ClassVar[tuple[Param, ...]] = ()
+    #: "generation": ``ask()`` should be called with :attr:`batch_size`; "any": any ``n`` works.
+    batch_sizes: ClassVar[str] = "generation"
+    #: Whether several ``ask`` may be outstanding before their ``tell`` (none here yet).
+    parallel_asks: ClassVar[bool] = False
 
-    def __init__(self, space: SearchSpace, seed: int = 0, hall_of_fame: int = 10) -> None:
+    def __init__(self, space: GeneSpace, seed: int = 0, hall_of_fame: int = 10, seeds: Sequence[Any] = (),
+                 key: Callable[[Sequence[float]], str] = exact_key, **params: Any) -> None:
+        check_params(BASE_PARAMETERS, {"seed": seed, "hall_of_fame": hall_of_fame}, self.name)
         self.space = space
-        self.seed = seed
-        self.hall_of_fame_size = hall_of_fame
-        self._validate_params({"seed": seed, "hall_of_fame": hall_of_fame})
+        self.seed, self.hall_of_fame_size = seed, hall_of_fame
+        self._params = resolve_params(type(self), params)
+        self._params.update(self._derived_params(self._params))
+        for p, value in self._params.items():
+            setattr(self, p, value)
+        self._check_params()
+        self.seeds = np.array([space.check_genome(s) for s in seeds], dtype=float).reshape(-1, space.dim)
         self.rng = np.random.default_rng(seed)
-        self.hall = HallOfFame(space, hall_of_fame)
+        self.hall = HallOfFame(hall_of_fame, key)
         self.generation = 0          # completed ask/tell rounds
         self.evaluations = 0         # genomes told
         self._pending: np.ndarray | None = None
-
-    def _validate_params(self, params: dict[str, Any]) -> None:
-        constraints = {**Strategy._parameter_constraints, **type(self)._parameter_constraints}
-        for key, value in params.items():
-            msg = constraints[key](value)
-            if msg:
-                raise ConfigError(f"{self.name}: {key} {msg}")
+        self._setup()
 
     # public, fixed ----------------------------------------------------------------------
 
@@ -179,15 +221,21 @@ class Strategy(ABC):
     def best(self) -> Entry | None:
         return self.hall.best
 
+    def params(self) -> dict[str, Any]:
+        """Every parameter (resolved), the seeds and the base parameters: what a checkpoint
+        must have been made with."""
+        return {"seed": self.seed, "hall_of_fame": self.hall_of_fame_size, **self._params,
+                "seeds": [list(map(float, s)) for s in self.seeds]}
+
     def state_dict(self) -> dict[str, Any]:
-        """Everything a continuation depends on (plain data, numpy arrays and the RNG state)."""
+        """Everything a continuation depends on, as plain JSON data."""
         return {
             "strategy": self.name,
-            "params": self.params(),
+            "params": plain(self.params()),
             "rng": copy.deepcopy(self.rng.bit_generator.state),
             "generation": self.generation,
             "evaluations": self.evaluations,
-            "pending": None if self._pending is None else self._pending.copy(),
+            "pending": as_list(self._pending),
             "hall": self.hall.state(),
             "internal": self._internal_state(),
         }
@@ -196,20 +244,26 @@ class Strategy(ABC):
         """Continue from a :meth:`state_dict` of a strategy built with the same parameters."""
         if state.get("strategy") != self.name:
             raise ConfigError(f"checkpoint is of strategy {state.get('strategy')!r}, not {self.name!r}")
-        if state["params"] != self.params():
-            raise ConfigError(f"checkpoint parameters {state['params']} differ from {self.params()}")
+        if plain(state["params"]) != plain(self.params()):
+            raise ConfigError(f"checkpoint parameters {state['params']} differ from {plain(self.params())}")
         self.rng.bit_generator.state = copy.deepcopy(state["rng"])
         self.generation = int(state["generation"])
         self.evaluations = int(state["evaluations"])
-        self._pending = None if state["pending"] is None else np.array(state["pending"], dtype=float)
+        self._pending = as_array(state["pending"])
         self.hall.load(state["hall"])
         self._load_internal_state(state["internal"])
 
-    def params(self) -> dict[str, Any]:
-        """The constructor parameters (for settings files and checkpoint checks)."""
-        return {"seed": self.seed, "hall_of_fame": self.hall_of_fame_size}
-
     # for subclasses ---------------------------------------------------------------------
+
+    def _derived_params(self, params: dict[str, Any]) -> dict[str, Any]:
+        """Values of parameters declared with default None (derived, e.g. from the space)."""
+        return {}
+
+    def _check_params(self) -> None:
+        """Checks across parameters (raise :class:`ConfigError`)."""
+
+    def _setup(self) -> None:
+        """Initial internal state."""
 
     @abstractmethod
     def _batch_size(self) -> int: ...
@@ -227,3 +281,19 @@ class Strategy(ABC):
 
     def _load_internal_state(self, state: dict[str, Any]) -> None:
         pass
+
+
+def check_params(declared: Sequence[Param], values: dict[str, Any], owner: str) -> None:
+    """Each value against its declaration: ``"<owner>: <name> must be ..., got ..."``."""
+    by_name = {p.name: p for p in declared}
+    for name, value in values.items():
+        if name not in by_name:
+            raise ConfigError(f"{owner}: unknown parameter {name!r} (known: {', '.join(by_name) or 'none'})")
+        if value is not None or by_name[name].default is not None:
+            check_value(value, by_name[name].constraint, f"{owner}: {name}")
+
+
+def resolve_params(cls: type[Strategy], given: dict[str, Any]) -> dict[str, Any]:
+    """The declared parameters of ``cls`` with ``given`` checked and defaults filled in."""
+    check_params(cls.parameters, given, cls.name)
+    return {p.name: given.get(p.name, p.default) for p in cls.parameters}

@@ -1,7 +1,7 @@
 """The genetic algorithm (thesis: "Finding optimal algorithm settings" — a GA evolves the
 weights and exponents; SPEC §1, §6; docs/search.md "The genetic algorithm").
 
-Generational GA with elitism over a :class:`SearchSpace`:
+Generational GA with elitism over a :class:`~evo.search.genes.GeneSpace`:
 
 1. The first ``ask`` returns the seeds (e.g. the hand-set configs, encoded) followed by
    genomes drawn uniformly in unit coordinates, ``population`` in all.
@@ -18,85 +18,52 @@ stream depends only on the seed and the scores told.
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
-from evo.search.base import Strategy, float_in, int_in
+from evo.errors import ConfigError
+from evo.schema import Interval
+from evo.search.base import Param, Strategy, as_array, as_list
 from evo.search.operators.crossover import mixed_crossover
 from evo.search.operators.mutation import mixed_mutation
 from evo.search.operators.selection import tournament
-from evo.search.space import SearchSpace
 
 
 class GeneticAlgorithm(Strategy):
-    """A generational GA with elitism and a hall of fame.
-
-    Args:
-        space: the search space.
-        population: individuals per generation.
-        seed: the random generator's seed.
-        elite: best individuals carried over unchanged each generation.
-        tournament: contestants per tournament.
-        crossover_prob: probability that a pair of parents is recombined.
-        eta_crossover: SBX distribution index.
-        mutation_prob: per-gene probability of polynomial mutation (numeric genes);
-            default 1 / (number of genes) rounded up to at least 1/20.
-        eta_mutation: polynomial-mutation distribution index.
-        choice_prob: per-gene probability that a choice gene is resampled; default = mutation_prob.
-        seeds: genomes placed first in the initial population.
-        hall_of_fame: distinct best genomes kept.
-    """
+    """A generational GA with elitism and a hall of fame (parameters: :attr:`parameters`;
+    ``mutation_prob`` defaults to 1 / (number of genes), at least 1/20, and ``choice_prob``
+    to ``mutation_prob``)."""
 
     name = "ga"
-    _parameter_constraints = {
-        "population": int_in(2, 100_000),
-        "elite": int_in(0, 100_000),
-        "tournament": int_in(1, 1000),
-        "crossover_prob": float_in(0.0, 1.0),
-        "eta_crossover": float_in(0.0, 1000.0),
-        "mutation_prob": float_in(0.0, 1.0),
-        "eta_mutation": float_in(0.0, 1000.0),
-        "choice_prob": float_in(0.0, 1.0),
-    }
+    summary = "generational genetic algorithm: tournament selection, SBX/uniform crossover, polynomial mutation, elitism"
+    parameters = (
+        Param("population", 32, Interval(2, 100_000, integer=True), "individuals per generation"),
+        Param("elite", 2, Interval(0, 100_000, integer=True), "best individuals kept unchanged each generation"),
+        Param("tournament", 3, Interval(1, 1000, integer=True), "tournament size"),
+        Param("crossover_prob", 0.9, Interval(0.0, 1.0), "probability that a pair of parents is recombined"),
+        Param("eta_crossover", 15.0, Interval(0.0, 1000.0), "SBX distribution index"),
+        Param("mutation_prob", None, Interval(0.0, 1.0),
+              "per-gene probability of polynomial mutation (default: 1/genes, at least 0.05)"),
+        Param("eta_mutation", 20.0, Interval(0.0, 1000.0), "polynomial-mutation distribution index"),
+        Param("choice_prob", None, Interval(0.0, 1.0),
+              "per-gene probability that a choice gene is resampled (default: mutation_prob)"),
+    )
 
-    def __init__(self, space: SearchSpace, population: int = 24, seed: int = 0, elite: int = 2,
-                 tournament: int = 3, crossover_prob: float = 0.9, eta_crossover: float = 15.0,
-                 mutation_prob: float | None = None, eta_mutation: float = 20.0,
-                 choice_prob: float | None = None, seeds: Sequence[np.ndarray] = (),
-                 hall_of_fame: int = 10) -> None:
-        super().__init__(space, seed, hall_of_fame)
-        if mutation_prob is None:
-            mutation_prob = max(1.0 / space.dim, 0.05)
-        if choice_prob is None:
-            choice_prob = mutation_prob
-        self.population = population
-        self.elite = elite
-        self.tournament_size = tournament
-        self.crossover_prob = float(crossover_prob)
-        self.eta_crossover = float(eta_crossover)
-        self.mutation_prob = float(mutation_prob)
-        self.eta_mutation = float(eta_mutation)
-        self.choice_prob = float(choice_prob)
-        self._validate_params({
-            "population": population, "elite": elite, "tournament": tournament,
-            "crossover_prob": self.crossover_prob, "eta_crossover": self.eta_crossover,
-            "mutation_prob": self.mutation_prob, "eta_mutation": self.eta_mutation,
-            "choice_prob": self.choice_prob,
-        })
-        if elite >= population:
-            from evo.errors import ConfigError
-            raise ConfigError(f"ga: elite ({elite}) must be smaller than population ({population})")
-        self.seeds = np.array([space.check_genome(s) for s in seeds], dtype=float).reshape(-1, space.dim)
+    def _derived_params(self, params: dict[str, Any]) -> dict[str, Any]:
+        m = params["mutation_prob"]
+        m = float(max(1.0 / self.space.dim, 0.05) if m is None else m)
+        c = float(m if params["choice_prob"] is None else params["choice_prob"])
+        floats = ("crossover_prob", "eta_crossover", "eta_mutation")
+        return {"mutation_prob": m, "choice_prob": c, **{k: float(params[k]) for k in floats}}
+
+    def _check_params(self) -> None:
+        if self.elite >= self.population:
+            raise ConfigError(f"ga: elite ({self.elite}) must be smaller than population ({self.population})")
+
+    def _setup(self) -> None:
         self.pop: np.ndarray | None = None       # (P, dim), sorted best first
         self.pop_scores: np.ndarray | None = None
-
-    def params(self) -> dict[str, Any]:
-        return {**super().params(), "population": self.population, "elite": self.elite,
-                "tournament": self.tournament_size, "crossover_prob": self.crossover_prob,
-                "eta_crossover": self.eta_crossover, "mutation_prob": self.mutation_prob,
-                "eta_mutation": self.eta_mutation, "choice_prob": self.choice_prob,
-                "seeds": [list(map(float, s)) for s in self.seeds]}
 
     def _batch_size(self) -> int:
         return self.population if self.pop is None else self.population - self.elite
@@ -111,7 +78,7 @@ class GeneticAlgorithm(Strategy):
             return self._initial(n)
         children = []
         while len(children) < n:
-            a, b = tournament(self.pop_scores, 2, self.tournament_size, self.rng)
+            a, b = tournament(self.pop_scores, 2, self.tournament, self.rng)
             c1, c2 = mixed_crossover(self.space, self.pop[a], self.pop[b], self.rng,
                                      self.crossover_prob, self.eta_crossover)
             for c in (c1, c2):
@@ -130,9 +97,7 @@ class GeneticAlgorithm(Strategy):
         self.pop, self.pop_scores = pool[order].copy(), pool_scores[order].copy()
 
     def _internal_state(self) -> dict[str, Any]:
-        return {"pop": None if self.pop is None else self.pop.copy(),
-                "pop_scores": None if self.pop_scores is None else self.pop_scores.copy()}
+        return {"pop": as_list(self.pop), "pop_scores": as_list(self.pop_scores)}
 
     def _load_internal_state(self, state: dict[str, Any]) -> None:
-        self.pop = None if state["pop"] is None else np.array(state["pop"], dtype=float)
-        self.pop_scores = None if state["pop_scores"] is None else np.array(state["pop_scores"], dtype=float)
+        self.pop, self.pop_scores = as_array(state["pop"]), as_array(state["pop_scores"])

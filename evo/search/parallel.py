@@ -2,10 +2,11 @@
 spec gives the same bits on any machine and any number of workers"; docs/search.md
 "Parallel evaluation").
 
-Workers run the pure function :func:`evo.fitness.fitness.score`. Scenario frames are never
+Workers run the pure function :func:`evo.fitness.fitness.score` on configs of any
+estimator family. Scenario frames are never
 shipped: a task carries only the small, hashable scenario *specs*, and each worker process
 simulates a spec the first time it meets it and keeps the result in a module-level cache
-keyed by ``spec.key()`` (and the label). :func:`evo.fitness.scenario.simulate` is a pure
+keyed by ``spec.key()`` (and the label); a scenario source computes its key once. :func:`evo.fitness.scenario.simulate` is a pure
 function of the spec, so a worker's copy is bit-identical to everyone else's; building it
 costs milliseconds against the seconds of one evaluation.
 
@@ -32,11 +33,13 @@ import contextlib
 from typing import Any, Sequence
 
 from evo.errors import ConfigError
-from evo.estimator.config import EstimatorConfig
+from evo.schema import Interval, OneOf, check_fields
 from evo.fitness.fitness import AGGREGATES, FitnessResult, Objective, score
 from evo.fitness.scenario import Scenario
 
 BACKENDS: tuple[str, ...] = ("loky", "multiprocessing", "threading", "dask")
+EVALUATOR_CONSTRAINTS = {"aggregate": OneOf(AGGREGATES), "backend": OneOf(BACKENDS),
+                         "n_jobs": Interval(1, 4096, integer=True)}
 
 #: Per-process scenario cache: (spec.key(), label) -> Scenario.
 _SCENARIOS: dict[tuple[str, str], Scenario] = {}
@@ -54,7 +57,7 @@ def cached_scenarios(specs: Sequence[Any]) -> list[Scenario]:
     return out
 
 
-def evaluate_one(config: EstimatorConfig, specs: tuple[Any, ...], objective: Objective,
+def evaluate_one(config: Any, specs: tuple[Any, ...], objective: Objective,
                  aggregate: str) -> FitnessResult:
     """What a worker runs: the score of one config over the (cached) scenarios of ``specs``."""
     return score(config, cached_scenarios(specs), objective, aggregate)
@@ -76,12 +79,7 @@ class Evaluator:
                  n_jobs: int = 1, backend: str = "loky", scheduler: str | None = None) -> None:
         if not specs:
             raise ConfigError("an evaluator needs at least one scenario")
-        if aggregate not in AGGREGATES:
-            raise ConfigError(f"aggregate must be one of {', '.join(AGGREGATES)}; got {aggregate!r}")
-        if backend not in BACKENDS:
-            raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
-        if not isinstance(n_jobs, int) or n_jobs < 1:
-            raise ConfigError(f"n_jobs must be a positive integer, got {n_jobs!r}")
+        check_fields({"aggregate": aggregate, "backend": backend, "n_jobs": n_jobs}, EVALUATOR_CONSTRAINTS)
         if scheduler and backend != "dask":
             raise ConfigError("--scheduler needs --backend dask")
         self.specs = tuple(specs)
@@ -133,7 +131,7 @@ class Evaluator:
             self._stack.close()
         self._stack, self._parallel, self.client = None, None, None
 
-    def evaluate(self, configs: Sequence[EstimatorConfig]) -> list[FitnessResult]:
+    def evaluate(self, configs: Sequence[Any]) -> list[FitnessResult]:
         """The results of ``configs``, in their order."""
         if self.in_process:
             return [evaluate_one(c, self.specs, self.objective, self.aggregate) for c in configs]

@@ -6,39 +6,24 @@ second method unchanged.
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
-from evo.search.base import Strategy, int_in
-from evo.search.space import SearchSpace
+from evo.schema import Interval
+from evo.search.base import Param, Strategy
 
 
 class RandomSearch(Strategy):
-    """Uniform random sampling.
-
-    Args:
-        space: the search space.
-        population: genomes per ask (a "generation", for the run's history).
-        seed: the random generator's seed.
-        seeds: genomes returned first (e.g. the hand-set configs).
-        hall_of_fame: distinct best genomes kept.
-    """
+    """Uniform random sampling: the seeds first, then uniform draws, ``population`` per ask."""
 
     name = "random"
-    _parameter_constraints = {"population": int_in(1, 100_000)}
+    summary = "uniform random sampling in unit coordinates: the baseline every strategy must beat"
+    parameters = (Param("population", 32, Interval(1, 100_000, integer=True), "genomes per generation"),)
+    batch_sizes = "any"
 
-    def __init__(self, space: SearchSpace, population: int = 24, seed: int = 0,
-                 seeds: Sequence[np.ndarray] = (), hall_of_fame: int = 10) -> None:
-        super().__init__(space, seed, hall_of_fame)
-        self._validate_params({"population": population})
-        self.population = population
-        self.seeds = np.array([space.check_genome(s) for s in seeds], dtype=float).reshape(-1, space.dim)
+    def _setup(self) -> None:
         self._seeds_used = 0
-
-    def params(self) -> dict[str, Any]:
-        return {**super().params(), "population": self.population,
-                "seeds": [list(map(float, s)) for s in self.seeds]}
 
     def _batch_size(self) -> int:
         return self.population

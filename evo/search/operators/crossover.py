@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from evo.search.genes import GeneSpace
+
 
 def sbx(u1: np.ndarray, u2: np.ndarray, eta: float, rng: np.random.Generator,
         prob_var: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
@@ -57,7 +59,7 @@ def uniform_choice(g1: np.ndarray, g2: np.ndarray, rng: np.random.Generator) -> 
     return np.where(swap, g2, g1), np.where(swap, g1, g2)
 
 
-def mixed_crossover(space, p1: np.ndarray, p2: np.ndarray, rng: np.random.Generator, prob: float,
+def mixed_crossover(space: GeneSpace, p1: np.ndarray, p2: np.ndarray, rng: np.random.Generator, prob: float,
                     eta: float) -> tuple[np.ndarray, np.ndarray]:
     """Two children of two genomes of ``space``: SBX on the numeric genes, uniform on the
     choice genes; with probability ``1 - prob`` the children are copies of the parents.

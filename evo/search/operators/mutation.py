@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from evo.search.genes import GeneSpace
+
 
 def polynomial(u: np.ndarray, eta: float, prob: float, rng: np.random.Generator) -> np.ndarray:
     """Polynomial mutation of a point of [0, 1]^d."""
@@ -36,13 +38,12 @@ def resample_choice(g: np.ndarray, n_choices: np.ndarray, prob: float, rng: np.r
     return np.where(hit, other, g)
 
 
-def mixed_mutation(space, genome: np.ndarray, rng: np.random.Generator, prob: float, choice_prob: float,
+def mixed_mutation(space: GeneSpace, genome: np.ndarray, rng: np.random.Generator, prob: float, choice_prob: float,
                    eta: float) -> np.ndarray:
     """A mutated copy of a genome of ``space``; untouched genes keep their exact values."""
     cat = space.categorical
     u = space.to_unit(genome)
     m = polynomial(u, eta, prob, rng)
-    n_choices = np.array([g.n_choices if g.categorical else 0 for g in space.genes], dtype=float)
-    c = resample_choice(genome, n_choices, choice_prob, rng)
+    c = resample_choice(genome, space.n_choices, choice_prob, rng)
     numeric = np.where(m != u, space.from_unit(m), genome)
     return np.where(cat, c, numeric)

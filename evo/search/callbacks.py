@@ -1,0 +1,161 @@
+"""The run loop's callbacks for a run folder (docs/search.md "Run folders", "Resume"): the
+evaluations and history CSVs, the hall of fame and best config, the checkpoint, the progress
+bar. Each writes through :class:`~evo.search.folder.RunFolder`.
+
+CSV rows are appended each generation (memory stays flat over a long run). The checkpoint
+binds itself to its run: it records each CSV's byte length and the SHA-256 of its content
+up to there, and the digest of the settings the results depend on. A resume first checks all
+of that (:meth:`CsvLog.load`, :func:`check_checkpoint`) and only then cuts the CSVs back to
+those lengths, so a run killed at any instant and resumed writes exactly the bytes of an
+uninterrupted run, and a checkpoint copied from another run is refused before any file
+changes. The one column that cannot repeat is ``elapsed_s`` (wall time).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import replace
+from typing import Any, Callable, Sequence
+
+from evo import __version__
+from evo.atomic import atomic_write_text
+from evo.errors import EvoError
+from evo.estimator.registry import save_config
+from evo.fitness.metrics import QUANTITIES, STATISTICS
+from evo.search.folder import RunFolder, csv_line, hall_columns
+from evo.search.loop import Callback, Generation, RunLoop
+
+BREAKDOWN: tuple[str, ...] = tuple(f"{q}_{s}" for q in QUANTITIES for s in STATISTICS)
+
+
+class CsvLog(Callback):
+    """One appended CSV of the run folder; ``rows(loop, gen)`` gives a generation's lines."""
+
+    def __init__(self, folder: RunFolder, filename: str, rows: Callable[[RunLoop, Generation], list[str]]) -> None:
+        self.folder, self.filename, self.rows, self.name = folder, filename, rows, filename
+        self.length: int | None = None
+        self.hash: Any = None
+
+    def load(self, loop: RunLoop, state: dict[str, Any]) -> None:
+        h = self.folder.prefix_digest(self.filename, int(state["bytes"]))
+        if h.hexdigest() != state["sha256"]:
+            raise EvoError(f"{self.folder.file(self.filename)}: its first {state['bytes']} bytes are not those its "
+                           f"checkpoint recorded (a checkpoint of another run, or an edited file); refusing to resume")
+        self.length, self.hash = int(state["bytes"]), h
+
+    def on_start(self, loop: RunLoop) -> None:
+        if self.length is None:  # a new run: the header the folder was made with
+            self.length = self.folder.file(self.filename).stat().st_size
+            self.hash = self.folder.prefix_digest(self.filename, self.length)
+        else:  # rows of a generation cut short by a kill are written again, identically
+            self.folder.truncate(self.filename, self.length)
+
+    def on_generation(self, loop: RunLoop, gen: Generation) -> None:
+        text = "".join(self.rows(loop, gen))
+        self.length = self.folder.append(self.filename, text)
+        self.hash.update(text.encode())
+
+    def state(self) -> dict[str, Any]:
+        return {"bytes": self.length, "sha256": self.hash.hexdigest()}
+
+
+def evaluation_rows(groups: Sequence[str]) -> Callable[[RunLoop, Generation], list[str]]:
+    def rows(loop: RunLoop, gen: Generation) -> list[str]:
+        return [csv_line([gen.number, i, *g, r.score, *(r.breakdown[k] for k in BREAKDOWN),
+                          *(r.groups.get(grp, math.nan) for grp in groups)])
+                for i, (g, r) in enumerate(zip(gen.genomes, gen.results))]
+    return rows
+
+
+def history_rows(loop: RunLoop, gen: Generation) -> list[str]:
+    b, mean, median, worst = gen.stats
+    return [csv_line([gen.number, loop.strategy.evaluations, b, mean, median, worst, round(loop.elapsed, 3),
+                      loop.best_so_far])]
+
+
+class HallOfFameFiles(Callback):
+    """``hall_of_fame.csv`` and ``best.toml`` after each generation and at the end."""
+
+    def __init__(self, folder: RunFolder, settings: Any) -> None:
+        self.folder, self.settings = folder, settings
+
+    def write(self, loop: RunLoop) -> None:
+        strategy, s = loop.strategy, self.settings
+        lines = [csv_line(hall_columns(strategy.space.names))]
+        for rank, e in enumerate(strategy.hall.entries, start=1):
+            lines.append(csv_line([rank, e.score, e.generation, e.index, *e.genome]))
+        atomic_write_text(self.folder.file("hall_of_fame.csv"), "".join(lines))
+        e = strategy.best
+        if e is None:
+            return
+        config = s.space.decode(e.genome)
+        config = replace(config, provenance=(
+            ("run", s.name), ("rank", "1"), ("generation", str(e.generation)), ("score", repr(e.score)),
+            ("objective", s.objective), ("aggregate", s.aggregate), ("regimes", ",".join(s.regimes)),
+            ("scenario_set", s.scenario_set), ("evo_version", __version__)))
+        save_config(config, self.folder.file("best.toml"),
+                    header=f"Best configuration of run '{s.name}' (written by evo evolve).")
+
+    def on_generation(self, loop: RunLoop, gen: Generation) -> None:
+        self.write(loop)
+
+    def on_end(self, loop: RunLoop) -> None:
+        if loop.strategy.best is not None:
+            self.write(loop)
+
+
+class Checkpoint(Callback):
+    """``checkpoint.json`` after each generation: loop counters, strategy, callbacks' state."""
+
+    def __init__(self, folder: RunFolder, settings: Any, callbacks: Sequence[Callback]) -> None:
+        self.folder, self.settings, self.callbacks = folder, settings, callbacks
+
+    def on_generation(self, loop: RunLoop, gen: Generation) -> None:
+        self.folder.write_checkpoint({
+            "run_format": 2, "evo_version": __version__, "generation": gen.number,
+            "settings_digest": self.settings.digest(), "strategy": loop.strategy.state_dict(),
+            "loop": loop.state(), "callbacks": {cb.name: cb.state() for cb in self.callbacks if cb.name},
+        })
+
+
+def check_checkpoint(checkpoint: dict[str, Any], settings: Any, source: str) -> None:
+    """Refuse a checkpoint made under other result settings (before anything changes)."""
+    if checkpoint.get("settings_digest") != settings.digest():
+        raise EvoError(f"{source}: the checkpoint was written under other settings than {source}'s "
+                       f"settings.toml (another run's checkpoint, or hand-edited settings); refusing to resume")
+    for key in ("strategy", "loop", "callbacks"):
+        if not isinstance(checkpoint.get(key), dict):
+            raise EvoError(f"{source}: checkpoint has no {key!r} table; refusing to resume")
+
+
+class ProgressBar(Callback):
+    """A tqdm bar on stderr, only when stderr is a terminal."""
+
+    def __init__(self, total: int, desc: str, enabled: bool) -> None:
+        self.total, self.desc, self.enabled = total, desc, enabled
+        self.bar: Any = None
+
+    def on_start(self, loop: RunLoop) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=self.total, initial=loop.strategy.generation, file=sys.stderr, unit="gen",
+                        desc=self.desc, disable=not (self.enabled and sys.stderr.isatty()), dynamic_ncols=True)
+
+    def on_generation(self, loop: RunLoop, gen: Generation) -> None:
+        self.bar.update(1)
+        self.bar.set_postfix(best=f"{loop.best_so_far:.4f}")
+
+    def on_end(self, loop: RunLoop) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class OnGeneration(Callback):
+    """Calls ``fn(generation_number)`` after each generation (tests, embedding)."""
+
+    def __init__(self, fn: Callable[[int], None]) -> None:
+        self.fn = fn
+
+    def on_generation(self, loop: RunLoop, gen: Generation) -> None:
+        self.fn(gen.number)

@@ -1,0 +1,204 @@
+"""A run's settings: what its results depend on and how it executes (thesis: "Finding
+optimal algorithm settings"; SPEC §6; docs/search.md "Run folders").
+
+:class:`RunSettings` is validated declaratively (:data:`RUN_CONSTRAINTS`, in the vocabulary
+of :mod:`evo.schema`); the strategy's own parameters (population, elite, tournament, ...)
+are a per-strategy table, checked against that strategy's declaration. The estimator family
+(``estimator``) names whose search space ``space`` is. As ``settings.toml``::
+
+    run_format = 2
+    [run]            # name, estimator, regime, scenario_set, ..., strategy, seed, ...
+    [strategy.ga]    # population = 32, elite = 2, tournament = 3, ...
+    [space]          # the family's search space
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from evo import __version__
+from evo.errors import ConfigError, EvoError, ScenarioError
+from evo.estimator.family import Codec
+from evo.estimator.registry import DEFAULT_FAMILY, default_space, get_family, space_from_dict
+from evo.fitness.fitness import AGGREGATES, Objective
+from evo.fitness.scenario import ScenarioSpec
+from evo.fitness.scenarios import SETS, scenario_set
+from evo.schema import Interval, IsBool, Matches, OneOf, check_fields
+from evo.search.base import Strategy, plain, resolve_params
+from evo.search.parallel import BACKENDS
+from evo.search.registry import DEFAULT_STRATEGY, get_strategy
+
+#: Version of the run-folder layout; a resume refuses any other (``evo convert-run`` converts 1).
+RUN_FORMAT = 2
+#: The regimes a run may name; "all" trains on the union of the three speed regimes.
+RUN_REGIMES: tuple[str, ...] = ("fast", "medium", "slow", "all")
+ALL_REGIMES: tuple[str, ...] = ("fast", "medium", "slow")
+TRAINABLE_SETS: tuple[str, ...] = ("train", "train-noisy", "sweep", "mocap")
+#: Settings that change only how (and how long) a run executes; a resume may change them.
+EXECUTION: tuple[str, ...] = ("n_jobs", "backend", "scheduler", "generations", "time_budget", "stagnation")
+
+RUN_CONSTRAINTS = {
+    "name": Matches(r"[A-Za-z0-9][A-Za-z0-9_.-]*", "must use letters, digits, '_', '-' and '.', no '/'"),
+    "scenarios_count": Interval(1, 100_000, integer=True),
+    "scenario_duration": Interval(0.0, 86_400.0, lo_open=True),
+    "dt": Interval(1e-4, 1.0),
+    "aggregate": OneOf(AGGREGATES),
+    "seed": Interval(0, 2**63 - 1, integer=True),
+    "seed_handset": IsBool,
+    "hall_of_fame": Interval(1, 10_000, integer=True),
+    "generations": Interval(1, 10**9, integer=True),
+    "time_budget": Interval(0.0, 1e12),
+    "stagnation": Interval(0, 10**9, integer=True),
+    "n_jobs": Interval(1, 4096, integer=True),
+    "backend": OneOf(BACKENDS),
+    "scheduler": Matches(r"[^\s]*", "must be an address such as tcp://host:8786"),
+}
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """Everything a run's results depend on (and how it is executed).
+
+    ``n_jobs``, ``backend`` and ``scheduler`` change only the speed, never a result; a
+    resume may change them and the stopping criteria (:data:`EXECUTION`). ``strategy_params``
+    holds the strategy's own parameters as given (name, value) pairs; ``space`` is None for
+    the family's default space.
+    """
+
+    name: str
+    estimator: str = DEFAULT_FAMILY
+    regime: str = "all"
+    scenario_set: str = "train"
+    scenarios_count: int = 3
+    scenario_duration: float = 60.0
+    dt: float = 0.03
+    objective: str = "positions_mae"
+    aggregate: str = "mean"
+    strategy: str = DEFAULT_STRATEGY
+    strategy_params: tuple[tuple[str, Any], ...] = ()
+    seed: int = 1
+    seed_handset: bool = True
+    hall_of_fame: int = 10
+    generations: int = 60
+    time_budget: float = 0.0
+    stagnation: int = 15
+    n_jobs: int = 2
+    backend: str = "loky"
+    scheduler: str = ""
+    space: Any = None
+
+    def __post_init__(self) -> None:
+        if RUN_CONSTRAINTS["name"].error(self.name):
+            raise ConfigError(f"run name {self.name!r}: use letters, digits, '_', '-' and '.', no '/'")
+        if self.regime not in RUN_REGIMES:
+            raise ScenarioError(f"unknown regime {self.regime!r}; known: {', '.join(RUN_REGIMES)}")
+        if self.scenario_set not in SETS:
+            raise ScenarioError(f"unknown scenario set {self.scenario_set!r}; known: {', '.join(SETS)}")
+        if self.scenario_set not in TRAINABLE_SETS:
+            raise ScenarioError(f"scenario set {self.scenario_set!r} is for judging, not training; "
+                                f"train on {' or '.join(TRAINABLE_SETS)}")
+        Objective.parse(self.objective)
+        check_fields({f.name: getattr(self, f.name) for f in fields(self)}, RUN_CONSTRAINTS)
+        if not get_family(self.estimator).searchable:
+            raise ConfigError(f"estimator family {self.estimator!r} has no search space to evolve")
+        if self.space is None:
+            object.__setattr__(self, "space", default_space(self.estimator))
+        resolve_params(get_strategy(self.strategy), dict(self.strategy_params))
+
+    @property
+    def regimes(self) -> tuple[str, ...]:
+        return ALL_REGIMES if self.regime == "all" else (self.regime,)
+
+    @property
+    def params(self) -> dict[str, Any]:
+        """The strategy's parameters as given."""
+        return dict(self.strategy_params)
+
+    def resolved_params(self) -> dict[str, Any]:
+        """Every declared parameter of the strategy, defaults filled in (derived ones left out)."""
+        full = resolve_params(get_strategy(self.strategy), self.params)
+        return {k: v for k, v in full.items() if v is not None}
+
+    def to_dict(self) -> dict[str, Any]:
+        run = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("space", "strategy_params")}
+        return {"run_format": RUN_FORMAT, "evo_version": __version__, "regimes": list(self.regimes),
+                "run": run, "strategy": {self.strategy: self.resolved_params()}, "space": self.space.to_dict()}
+
+    def digest(self) -> str:
+        """SHA-256 of everything the results depend on (not the execution settings)."""
+        data = self.to_dict()
+        data.pop("evo_version")
+        for k in EXECUTION:
+            data["run"].pop(k)
+        return hashlib.sha256(json.dumps(plain(data), sort_keys=True).encode()).hexdigest()
+
+    @staticmethod
+    def from_dict(data: Any, source: str) -> "RunSettings":
+        if not isinstance(data, dict) or "run_format" not in data:
+            raise EvoError(f"{source}: not a run's settings file (no run_format)")
+        if data["run_format"] != RUN_FORMAT:
+            hint = (f"; if you trust its origin, convert it with 'evo convert-run {source.rsplit('/', 1)[0]} --trust'"
+                    if data["run_format"] == 1 else "; resume it with the evo that wrote it")
+            raise EvoError(f"{source}: run format {data['run_format']!r}, but this evo ({__version__}) "
+                           f"reads run format {RUN_FORMAT} only{hint}")
+        unknown = set(data) - {"run_format", "evo_version", "regimes", "run", "strategy", "space"}
+        if unknown:
+            raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r}")
+        run = data.get("run")
+        if not isinstance(run, dict):
+            raise ConfigError(f"{source}: missing table [run]")
+        known = {f.name for f in fields(RunSettings)} - {"space", "strategy_params"}
+        for key in run:
+            if key not in known:
+                raise ConfigError(f"{source}: [run] unknown key {key!r}")
+        strategy = run.get("strategy", DEFAULT_STRATEGY)
+        tables = data.get("strategy", {})
+        if not isinstance(tables, dict) or set(tables) - {strategy} or not isinstance(tables.get(strategy, {}), dict):
+            raise ConfigError(f"{source}: [strategy] holds one table, [strategy.{strategy}]")
+        family = run.get("estimator", DEFAULT_FAMILY)
+        if not isinstance(family, str):
+            raise ConfigError(f"{source}: [run] estimator must be a family name, got {family!r}")
+        space = space_from_dict(data.get("space", {}), f"{source} [space]", family)
+        try:
+            return RunSettings(**run, strategy_params=tuple(tables.get(strategy, {}).items()), space=space)
+        except TypeError as exc:
+            raise ConfigError(f"{source}: [run] {exc}") from None
+        except EvoError as exc:
+            raise type(exc)(f"{source}: {exc}") from None
+
+
+def training_specs(settings: RunSettings) -> list[ScenarioSpec]:
+    """The scenarios a run trains on: the named set of each of its regimes."""
+    specs: list[ScenarioSpec] = []
+    for regime in settings.regimes:
+        specs += scenario_set(settings.scenario_set, regime, count=settings.scenarios_count,
+                              duration=settings.scenario_duration, dt=settings.dt)
+        if settings.scenario_set in ("sweep", "mocap"):
+            break  # these sets ignore the regime
+    return specs
+
+
+def make_strategy(settings: RunSettings) -> Strategy:
+    """The run's strategy over its family's genes, seeded with the space's starting genomes."""
+    codec: Codec = settings.space
+    seeds = codec.seeds() if settings.seed_handset else []
+    cls = get_strategy(settings.strategy)
+    return cls(codec.genes, seed=settings.seed, hall_of_fame=settings.hall_of_fame, seeds=seeds,
+               key=codec.key, **settings.params)
+
+
+def generation_stats(scores: Any) -> tuple[float, float, float, float]:
+    """best, mean, median, worst of one generation's scores (lower is better)."""
+    import statistics
+
+    s = [float(v) for v in scores]
+    return min(s), float(np.mean(s)), float(statistics.median(s)), max(s)
+
+
+__all__ = ["RUN_FORMAT", "RUN_REGIMES", "ALL_REGIMES", "TRAINABLE_SETS", "EXECUTION", "RUN_CONSTRAINTS",
+           "RunSettings", "training_specs", "make_strategy", "generation_stats"]

@@ -1,0 +1,58 @@
+"""TOML files at the edge: the one reader and writer of every TOML file evo handles
+(estimator configs, search spaces, run settings; SPEC §5–6). Reading turns every way a file
+can be unreadable into one :class:`ConfigError` naming the file; writing is atomic.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from evo.atomic import atomic_write_text
+from evo.errors import ConfigError
+
+
+def read_toml(path: Path | str, what: str = "file") -> dict[str, Any]:
+    """The table of a TOML file; :class:`ConfigError` ("<path>: no such <what>", "not valid
+    TOML", "not UTF-8 text", "cannot read") otherwise."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such {what}") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a folder, not a {what}") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+
+
+def _inline_arrays(text: str) -> str:
+    # tomli_w puts one array item a line; configs read better with a list on one line.
+    return re.sub(r"\[\n((?:    [^\n]*,\n)+)\]",
+                  lambda m: "[" + ", ".join(x.strip().rstrip(",") for x in m.group(1).splitlines()) + "]",
+                  text)
+
+
+def dumps_toml(data: dict[str, Any], header: str = "", inline_arrays: bool = True) -> str:
+    """TOML text of plain data, with ``header`` as leading comment lines."""
+    body = tomli_w.dumps(data)
+    if inline_arrays:
+        body = _inline_arrays(body)
+    if header:
+        body = "".join(f"# {line}\n" for line in header.splitlines()) + "\n" + body
+    return body
+
+
+def write_toml(path: Path | str, data: dict[str, Any], header: str = "", inline_arrays: bool = True) -> None:
+    """Write plain data as TOML, atomically."""
+    atomic_write_text(Path(path), dumps_toml(data, header, inline_arrays))
