@@ -11,8 +11,8 @@ import pytest
 from evo.arm import ArmGeometry
 from evo.errors import ConfigError
 from evo.estimator import (
-    ClimberConfig, Estimator, EstimatorConfig, TermConfig, estimate_baseline, gravity_only, load_config,
-    save_config, to_dict,
+    BaselineConfig, ClimberConfig, Estimator, EstimatorConfig, TermConfig, estimate, gravity_only, load_config,
+    make_estimator, save_config, to_dict,
 )
 from evo.estimator.config import from_dict
 from evo.handset import HANDSET
@@ -114,13 +114,21 @@ def test_static_term_recovers_a_pose_at_rest():
     assert np.abs(up_est - up_true).max() < 1e-3
 
 
-def test_baselines(short_scenario):
+def test_baselines(short_scenario, tmp_path):
     f = short_scenario.frames
-    np.testing.assert_array_equal(estimate_baseline("zeros", f.t, f.observed), np.zeros((len(f.t), 7)))
-    g = estimate_baseline("gravity", f.t, f.observed)
+    np.testing.assert_array_equal(estimate("zeros", short_scenario), np.zeros((len(f.t), 7)))
+    g = estimate(BaselineConfig("gravity"), short_scenario)
     assert g.shape == (len(f.t), 7) and np.all(np.isfinite(g))
+    # gravity-only is the climber with the static term alone, through the same protocol
+    np.testing.assert_array_equal(g, Estimator(gravity_only(), short_scenario.geometry).run(f.t, f.observed))
+    zeros = make_estimator("zeros", short_scenario.geometry)
+    assert np.array_equal(zeros.step(0.0, f.observed[0]), np.zeros(7))
     with pytest.raises(ValueError, match="unknown baseline"):
-        estimate_baseline("median", f.t, f.observed)
+        estimate("median", short_scenario)
+    # a baseline is a config file like any other
+    path = tmp_path / "z.toml"
+    save_config(BaselineConfig("zeros"), path)
+    assert load_config(path) == BaselineConfig("zeros") and 'family = "baseline"' in path.read_text()
 
 
 # --- configs -------------------------------------------------------------------------------

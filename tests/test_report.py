@@ -13,11 +13,13 @@ from matplotlib import image as mpimg
 
 from evo.cli import compare as compare_cli
 from evo.errors import ConfigError, EvoError, ScenarioError
-from evo.estimator.config import save_config
+from evo.estimator.registry import save_config
 from evo.fitness.fitness import Fitness, Objective, score
 from evo.fitness.metrics import QUANTITIES, STATISTICS
 from evo.fitness.scenarios import SWEEP_TIMES, scenario_set
 from evo.handset import HANDSET
+from evo.search.folder import RunFolder
+from evo.search.settings import RunSettings
 from evo.report import figures, hypotheses
 from evo.report.compare import CompareSettings, compare, evaluate
 from evo.report.contenders import gather, path_contender
@@ -32,7 +34,7 @@ def make_run(folder: Path, regime: str = "slow", generations: int = 6) -> Path:
     folder.mkdir(parents=True)
     cfg = HANDSET["static_smooth"][0].with_term("static", weight=1.5)
     save_config(cfg, folder / "best.toml")
-    (folder / "settings.toml").write_text(f'regime = "{regime}"\nobjective = "positions_mae"\n')
+    RunFolder(folder).write_settings(RunSettings(name=folder.name, regime=regime, objective="positions_mae"))
     g = np.arange(generations)
     best = 0.5 + 0.3 * np.exp(-g / 2.0) + 0.01 * np.cos(3 * g)
     pd.DataFrame({"generation": g, "evaluations": 10 * (g + 1), "best": best, "mean": best + 0.1,

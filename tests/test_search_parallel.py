@@ -11,18 +11,18 @@ from evo.fitness.fitness import score
 from evo.fitness.scenarios import scenario_set
 from evo.search.ga import GeneticAlgorithm
 from evo.search.parallel import Evaluator, cached_scenarios
-from evo.search.run import search_in_memory, seed_genomes
-from evo.search.space import SearchSpace
+from evo.search.loop import search_in_memory
+from evo.estimator.space import ClimberSpace
 
 #: A tiny fitness: 2 scenarios of 5 s, a climber with 5 halvings.
-SPACE = SearchSpace(halvings=5)
+SPACE = ClimberSpace(halvings=5)
 SPECS = scenario_set("train", "fast", count=2, duration=5.0)
 
 
 def run_once(n_jobs: int, backend: str):
-    ga = GeneticAlgorithm(SPACE, population=8, seed=11, seeds=seed_genomes(SPACE)[:3])
+    ga = GeneticAlgorithm(SPACE.genes, population=8, seed=11, seeds=SPACE.seeds()[:3], key=SPACE.key)
     with Evaluator(SPECS, n_jobs=n_jobs, backend=backend) as ev:
-        history = search_in_memory(ga, ev, generations=3)
+        history = search_in_memory(ga, ev, generations=3, decode=SPACE.decode)
     hall = [(e.score, e.genome, e.generation, e.index) for e in ga.hall.entries]
     return history, hall
 
@@ -50,7 +50,7 @@ def test_dask_local_cluster_is_bit_identical(reference):
 
 
 def test_results_come_back_in_submission_order():
-    configs = [SPACE.decode(g) for g in seed_genomes(SPACE)]
+    configs = [SPACE.decode(g) for g in SPACE.seeds()]
     with Evaluator(SPECS, n_jobs=2, backend="loky") as ev:
         par = [r.score for r in ev.evaluate(configs)]
     with Evaluator(SPECS) as ev:

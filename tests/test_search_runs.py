@@ -20,7 +20,8 @@ from evo.cli import main
 from evo.estimator import Estimator, load_config
 from evo.fitness.fitness import score
 from evo.fitness.scenarios import REGIMES, scenario_set
-from evo.search.run import RunSettings, read_checkpoint, training_specs
+from evo.search.folder import RunFolder
+from evo.search.settings import RunSettings, training_specs
 
 SPACE_TOML = """format = 1
 [weights]
@@ -42,6 +43,10 @@ halvings = 8
 passes = 1
 stateless = "search"
 """
+
+
+def read_checkpoint(folder: Path) -> dict:
+    return RunFolder(folder).read_checkpoint()
 
 
 def evolve_args(runs: Path, name: str, space: Path, generations: int = 6, duration: float = 30.0) -> list[str]:
@@ -80,17 +85,17 @@ def test_sigkill_and_resume_is_bit_identical(tmp_path, space_file):
     # The run killed part way: a real process, SIGKILL once generation 2 is checkpointed.
     proc = subprocess.Popen(cmd + evolve_args(cut_runs, "r", space_file), stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE)
-    ckpt = cut_runs / "r" / "checkpoint.pkl"
+    ckpt = cut_runs / "r" / "checkpoint.json"
     deadline = time.monotonic() + 120
     while True:
         assert proc.poll() is None, f"run ended before it could be killed: {proc.stderr.read().decode()}"
         assert time.monotonic() < deadline, "no checkpoint of generation 2 within 120 s"
-        if ckpt.exists() and read_checkpoint(ckpt)["generation"] >= 2:
+        if ckpt.exists() and read_checkpoint(ckpt.parent)["generation"] >= 2:
             break
         time.sleep(0.01)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    killed_at = read_checkpoint(ckpt)["generation"]
+    killed_at = read_checkpoint(ckpt.parent)["generation"]
     assert 2 <= killed_at < 6
     # The same run, uninterrupted.
     ref = subprocess.run(cmd + evolve_args(ref_runs, "r", space_file), capture_output=True, text=True)
@@ -103,7 +108,7 @@ def test_sigkill_and_resume_is_bit_identical(tmp_path, space_file):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     assert history_without_time(a / "history.csv") == history_without_time(b / "history.csv")
     assert len(history_without_time(a / "history.csv")) == 7
-    assert read_checkpoint(a / "checkpoint.pkl")["strategy"]["rng"] == read_checkpoint(b / "checkpoint.pkl")["strategy"]["rng"]
+    assert read_checkpoint(a)["strategy"]["rng"] == read_checkpoint(b)["strategy"]["rng"]
 
 
 def test_run_folder_contents(small_run):
@@ -122,7 +127,7 @@ def test_run_folder_contents(small_run):
     hall = list(csv.DictReader((small_run / "hall_of_fame.csv").open()))
     assert float(hall[0]["score"]) == best
     settings = (small_run / "settings.toml").read_text()
-    assert "run_format = 1" in settings and "evo_version" in settings
+    assert "run_format = 2" in settings and "evo_version" in settings
     load_config(small_run / "best.toml")
 
 
@@ -131,7 +136,7 @@ def test_truncated_or_corrupt_checkpoint_is_refused(small_run, tmp_path, capsys)
     for damage, message in (("truncate", "truncated"), ("flip", "checksum mismatch"), ("empty", "not an evo checkpoint")):
         folder = tmp_path / damage
         shutil.copytree(small_run, folder)
-        ck = folder / "checkpoint.pkl"
+        ck = folder / "checkpoint.json"
         data = ck.read_bytes()
         if damage == "truncate":
             ck.write_bytes(data[: len(data) // 2])
@@ -161,11 +166,11 @@ def test_resume_of_another_run_format(small_run, tmp_path, capsys):
     folder = tmp_path / "old"
     shutil.copytree(small_run, folder)
     s = folder / "settings.toml"
-    s.write_text(s.read_text().replace("run_format = 1", "run_format = 99"))
+    s.write_text(s.read_text().replace("run_format = 2", "run_format = 99"))
     before = snapshot(folder)
     assert main(["evolve", "--resume", str(folder), "--generations", "5"]) == 2
     err = capsys.readouterr().err
-    assert "run format 99" in err and "reads run format 1" in err
+    assert "run format 99" in err and "reads run format 2" in err
     assert snapshot(folder) == before
 
 
@@ -189,7 +194,7 @@ def test_resume_extends_a_finished_run(small_run, tmp_path):
     shutil.copytree(small_run, folder)
     assert main(["evolve", "--resume", str(folder), "--generations", "4", "--quiet"]) == 0
     assert len(list(csv.reader((folder / "history.csv").open()))) == 1 + 4
-    assert read_checkpoint(folder / "checkpoint.pkl")["generation"] == 4
+    assert read_checkpoint(folder)["generation"] == 4
 
 
 @pytest.mark.parametrize("args, message", [

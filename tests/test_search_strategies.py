@@ -5,8 +5,8 @@ recorded-results test that catches any drift of the random stream (evo/search/).
 from __future__ import annotations
 
 import hashlib
+import json
 import math
-import pickle
 
 import numpy as np
 import pytest
@@ -20,10 +20,15 @@ from evo.search.operators.mutation import mixed_mutation, polynomial, resample_c
 from evo.search.operators.selection import tournament
 from evo.search.operators.termination import MaxGenerations, Stagnation, TerminationState, TimeBudget, any_of
 from evo.search.random_search import RandomSearch
-from evo.search.space import DEFAULT_SPACE, SearchSpace
+from evo.search.registry import STRATEGIES
+from evo.estimator.space import DEFAULT_SPACE as DEFAULT_CODEC, ClimberSpace
 
-SPACE = SearchSpace(halvings=(4, 16))
+CODEC = ClimberSpace(halvings=(4, 16))
+SPACE = CODEC.genes
+DEFAULT_SPACE = DEFAULT_CODEC.genes
 TARGET = np.random.default_rng(123).random(SPACE.dim)
+#: Small parameters per registered strategy for the shared tests (defaults otherwise).
+SMALL = {"ga": {"population": 10, "elite": 2}, "random": {"population": 7}}
 
 
 def objective(genome: np.ndarray) -> float:
@@ -31,12 +36,14 @@ def objective(genome: np.ndarray) -> float:
     return float(np.sum((SPACE.to_unit(genome) - TARGET) ** 2))
 
 
-FACTORIES = {
-    "ga": lambda seed: GeneticAlgorithm(SPACE, population=10, seed=seed, elite=2),
-    "ga-seeded": lambda seed: GeneticAlgorithm(SPACE, population=10, seed=seed,
-                                               seeds=[SPACE.encode(c) for c, _ in HANDSET.values()]),
-    "random": lambda seed: RandomSearch(SPACE, population=7, seed=seed),
-}
+def _factory(cls):
+    return lambda seed: cls(SPACE, seed=seed, key=CODEC.key, **SMALL.get(cls.name, {}))
+
+
+#: Every registered strategy passes the shared tests below, and the GA once more with seeds.
+FACTORIES = {name: _factory(cls) for name, cls in STRATEGIES.items()}
+FACTORIES["ga-seeded"] = lambda seed: GeneticAlgorithm(SPACE, population=10, seed=seed, key=CODEC.key,
+                                                       seeds=[CODEC.encode(c) for c, _ in HANDSET.values()])
 
 
 def drive(s: Strategy, generations: int) -> list[tuple[float, ...]]:
@@ -94,7 +101,7 @@ def test_same_seed_same_bits(factory):
 def test_state_dict_round_trip_mid_run_continues_identically(factory):
     a = factory(3)
     drive(a, 3)
-    state = pickle.loads(pickle.dumps(a.state_dict()))   # as a checkpoint would store it
+    state = json.loads(json.dumps(a.state_dict()))   # plain data, as a checkpoint stores it
     b = factory(3)
     b.load_state_dict(state)
     assert drive(a, 3) == drive(b, 3)
@@ -106,7 +113,7 @@ def test_state_dict_with_a_pending_ask(factory):
     drive(a, 1)
     pending = a.ask()
     b = factory(5)
-    b.load_state_dict(a.state_dict())
+    b.load_state_dict(json.loads(json.dumps(a.state_dict())))
     b.tell(pending, [objective(x) for x in pending])     # b accepts a's pending genomes
     a.tell(pending, [objective(x) for x in pending])
     assert drive(a, 2) == drive(b, 2)
@@ -127,7 +134,7 @@ def test_hall_of_fame_is_best_distinct_sorted(factory):
         sc = [objective(x) for x in g]
         s.tell(g, sc)
         for x, v in zip(g, sc):
-            seen.setdefault(SPACE.key(x), v)
+            seen.setdefault(CODEC.key(x), v)
     hall = s.hall.entries
     assert len({e.key for e in hall}) == len(hall) == min(10, len(seen))
     assert [e.score for e in hall] == sorted(e.score for e in hall)
@@ -137,12 +144,12 @@ def test_hall_of_fame_is_best_distinct_sorted(factory):
 # --- the GA ----------------------------------------------------------------------------
 
 def test_ga_first_generation_holds_the_seeds_unchanged():
-    seeds = [DEFAULT_SPACE.encode(c) for c, _ in HANDSET.values()]
-    ga = GeneticAlgorithm(DEFAULT_SPACE, population=12, seeds=seeds)
+    seeds = [DEFAULT_CODEC.encode(c) for c, _ in HANDSET.values()]
+    ga = GeneticAlgorithm(DEFAULT_SPACE, population=12, seeds=seeds, key=DEFAULT_CODEC.key)
     first = ga.ask()
     for s, g in zip(seeds, first):
         assert np.array_equal(s, g)
-    assert {DEFAULT_SPACE.decode(g) for g in first[:len(seeds)]} == {c for c, _ in HANDSET.values()}
+    assert {DEFAULT_CODEC.decode(g) for g in first[:len(seeds)]} == {c for c, _ in HANDSET.values()}
 
 
 def test_ga_elitism_never_loses_the_best_and_improves():
@@ -166,6 +173,17 @@ def test_ga_beats_random_search_on_a_smooth_objective():
     assert ga.best.score < rs.best.score
 
 
+def test_strategy_parameters_come_from_one_declaration():
+    for name, cls in STRATEGIES.items():
+        s = cls(SPACE, seed=0, **SMALL.get(name, {}))
+        declared = {p.name for p in cls.parameters}
+        assert declared <= set(s.params()) and cls.summary
+        with pytest.raises(ConfigError, match=f"{name}: unknown parameter 'nope'"):
+            cls(SPACE, nope=1)
+    ga = GeneticAlgorithm(SPACE, population=10)
+    assert ga.params()["mutation_prob"] == max(1 / SPACE.dim, 0.05) == ga.params()["choice_prob"]
+
+
 def test_ga_parameters_are_validated():
     with pytest.raises(ConfigError, match="population"):
         GeneticAlgorithm(SPACE, population=1)
@@ -178,7 +196,7 @@ def test_ga_parameters_are_validated():
 def test_recorded_results_do_not_drift():
     """The exact genomes of a seeded GA run, recorded once: any change to the operators, the
     order of random draws or the space's encoding shows up here. Update deliberately."""
-    ga = GeneticAlgorithm(SPACE, population=8, seed=2024)
+    ga = GeneticAlgorithm(SPACE, population=8, seed=2024, key=CODEC.key)
     asked = drive(ga, 6)
     digest = hashlib.sha256(np.array(asked[-1]).tobytes()).hexdigest()[:16]
     assert (round(ga.best.score, 12), digest) == RECORDED
@@ -221,8 +239,8 @@ def test_mutation_probability_zero_changes_nothing_and_one_changes_all():
 
 def test_mixed_operators_keep_untouched_genes_exact_and_choices_integral():
     rng = np.random.default_rng(3)
-    a = DEFAULT_SPACE.encode(HANDSET["velocity_sq_0p05"][0])
-    b = DEFAULT_SPACE.encode(HANDSET["position_sq_0p05"][0])
+    a = DEFAULT_CODEC.encode(HANDSET["velocity_sq_0p05"][0])
+    b = DEFAULT_CODEC.encode(HANDSET["position_sq_0p05"][0])
     for _ in range(50):
         c1, c2 = mixed_crossover(DEFAULT_SPACE, a, b, rng, 0.9, 15.0)
         m = mixed_mutation(DEFAULT_SPACE, c1, rng, 0.05, 0.05, 20.0)
@@ -246,17 +264,12 @@ def test_termination_criteria():
 def test_a_long_search_keeps_its_state_bounded():
     """Memory stays flat over a long run: what a strategy carries (and checkpoints) does not
     grow with the number of generations."""
-    import pickle
-
-    from evo.search.ga import GeneticAlgorithm
-    from evo.search.space import DEFAULT_SPACE
-
-    ga = GeneticAlgorithm(DEFAULT_SPACE, population=16, seed=3)
+    ga = GeneticAlgorithm(DEFAULT_SPACE, population=16, seed=3, key=DEFAULT_CODEC.key)
     rng = np.random.default_rng(0)
     sizes = {}
     for generation in range(1, 301):
         genomes = ga.ask()
         ga.tell(genomes, [float(rng.random()) for _ in genomes])  # a cheap stand-in objective
         if generation in (20, 300):
-            sizes[generation] = len(pickle.dumps(ga.state_dict()))
+            sizes[generation] = len(json.dumps(ga.state_dict()))
     assert sizes[300] <= sizes[20] * 1.05

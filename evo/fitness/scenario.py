@@ -6,6 +6,11 @@ so :func:`simulate` is a pure function of it and gives bit-identical arrays in a
 Randomness comes from ``numpy.random.SeedSequence(seed)`` split into independent streams
 (motion, timing, sensor units, per-sample noise, mounts), so switching one noise source
 on does not change the motion.
+
+Other scenario sources (motion-capture clips, :mod:`evo.mocap.scenario`) sense their own
+motions with the same model through this module's public functions: :func:`streams` (the
+seeded generators), :func:`misplace` (mount errors), :func:`frame_times` and :func:`sense`
+(readings, counts and noise of a motion with known angles and derivatives).
 """
 
 from __future__ import annotations
@@ -20,8 +25,10 @@ from evo.arm.geometry import ArmGeometry
 from evo.arm.kinematics import sensor_readings_first
 from evo.arm.sensor import COUNTS_PER_G, G, counts_float, dequantise
 from evo.errors import ScenarioError
+from evo.schema import Interval, check_fields
 from evo.fitness.frames import Frames
 from evo.fitness.motion import evaluate_plan, plan_movements
+from evo.fitness.source import cached
 
 #: Movement-time ranges (seconds) of the motion-speed regimes (SPEC §4).
 REGIMES: dict[str, tuple[float, float]] = {
@@ -37,6 +44,22 @@ def regime_range(regime: str) -> tuple[float, float]:
         return REGIMES[regime]
     except KeyError:
         raise ScenarioError(f"unknown regime {regime!r}; known: {', '.join(REGIMES)}") from None
+
+
+#: Declared ranges of a scenario's noise (counts, metres, radians): beyond them a reading is
+#: meaningless (a WiiMote axis spans 256 counts; a tilt past π is a tilt the other way).
+NOISE_CONSTRAINTS = {
+    "zero_offset": Interval(0.0, 256.0), "idle_noise": Interval(0.0, 256.0),
+    "mount_shift": Interval(0.0, 1.0), "mount_tilt": Interval(0.0, math.pi),
+}
+SPEC_CONSTRAINTS = {
+    "seed": Interval(0, 2**63 - 1, integer=True), "movement_time": Interval(0.05, 30.0),
+    "duration": Interval(0.0, 86_400.0, lo_open=True), "dt": Interval(1e-4, 1.0),
+    "jitter": Interval(0.0, 0.5, hi_open=True),
+}
+#: The largest scenario simulated (about 100 bytes a frame: a day at 30 ms is 2.9 M frames).
+MAX_FRAMES = 1e8
+FRAME_BYTES = 8 * (1 + 7 * 3 + 9 * 3) + 9
 
 
 @dataclass(frozen=True)
@@ -59,10 +82,7 @@ class NoiseSpec:
     mount_tilt: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("zero_offset", "idle_noise", "mount_shift", "mount_tilt"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ScenarioError(f"noise {name} must be a finite number >= 0, got {v}")
+        check_fields({k: getattr(self, k) for k in NOISE_CONSTRAINTS}, NOISE_CONSTRAINTS, "noise", ScenarioError)
 
 
 @dataclass(frozen=True)
@@ -92,18 +112,15 @@ class ScenarioSpec:
     name: str = ""
 
     def __post_init__(self) -> None:
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise ScenarioError(f"seed must be a non-negative integer, got {self.seed!r}")
+        values = {k: getattr(self, k) for k in SPEC_CONSTRAINTS}
         if self.movement_time is None:
             regime_range(self.regime)
-        elif not (math.isfinite(self.movement_time) and 0.05 <= self.movement_time <= 30.0):
-            raise ScenarioError(f"movement_time must be between 0.05 and 30 s, got {self.movement_time}")
-        if not (math.isfinite(self.duration) and 0 < self.duration <= 86400):
-            raise ScenarioError(f"duration must be between 0 and 86400 s, got {self.duration}")
-        if not (math.isfinite(self.dt) and 1e-4 <= self.dt <= 1.0):
-            raise ScenarioError(f"dt must be between 0.0001 and 1 s, got {self.dt}")
-        if not (math.isfinite(self.jitter) and 0.0 <= self.jitter < 0.5):
-            raise ScenarioError(f"jitter must be in [0, 0.5), got {self.jitter}")
+            del values["movement_time"]
+        check_fields(values, SPEC_CONSTRAINTS, error=ScenarioError)
+        frames = self.duration / self.dt
+        if frames > MAX_FRAMES:
+            raise ScenarioError(f"duration / dt = {frames:.3g} frames (about {frames * FRAME_BYTES / 2**30:.1f} GiB); "
+                                f"a scenario holds at most {MAX_FRAMES:g} frames")
 
     @property
     def t_range(self) -> tuple[float, float]:
@@ -128,8 +145,8 @@ class ScenarioSpec:
         return simulate(self)
 
     def key(self) -> str:
-        """A stable digest of the spec's content (for caches and file names)."""
-        return hashlib.sha256(repr(replace(self, name="")).encode()).hexdigest()[:16]
+        """A stable digest of the spec's content (for caches and file names), computed once."""
+        return cached(self, "_key", lambda: hashlib.sha256(repr(replace(self, name="")).encode()).hexdigest()[:16])
 
 
 @dataclass(frozen=True, eq=False)

@@ -6,12 +6,15 @@ ranges, and the held-out set adds variants the training set never has (other noi
 misplaced mounts, other arm sizes). "sweep" holds fixed-T scenarios for error-against-
 movement-time curves (thesis Appendix A). "mocap" holds one scenario per arm of every
 real motion-capture clip (.bvh) in a folder, by default the clips shipped in
-``evo/data/mocap`` (:mod:`evo.mocap`); its regime, count and duration do not apply.
+``evo/data/mocap``; it is built by :mod:`evo.mocap.sets` (a plugin set, :data:`PLUGIN_SETS`)
+and its regime, count and duration do not apply.
 """
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import replace
+from typing import Any, Callable
 
 from evo.arm.geometry import DEFAULT_GEOMETRY
 from evo.errors import ScenarioError
@@ -31,7 +34,17 @@ SWEEP_TIMES: tuple[float, ...] = (0.25, 0.375, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0)
 #: nominal arm): for configurations that must survive misplaced mounts and unit offsets.
 TRAIN_NOISY_NOISE = HELDOUT_NOISE
 
-SETS: tuple[str, ...] = ("train", "train-noisy", "heldout", "sweep", "mocap")
+#: Sets made by other scenario sources, by the module that registers each (imported on first
+#: use, so this module depends on no source package: they depend on the simulator).
+PLUGIN_SETS: dict[str, str] = {"mocap": "evo.mocap.sets"}
+SETS: tuple[str, ...] = ("train", "train-noisy", "heldout", "sweep", *PLUGIN_SETS)
+#: name -> builder(regime=, count=, duration=, dt=, folder=) of the plugin sets.
+SET_BUILDERS: dict[str, Callable[..., list[Any]]] = {}
+
+
+def register_set(name: str, builder: Callable[..., list[Any]]) -> None:
+    """Register the builder of a plugin set (called by the module named in :data:`PLUGIN_SETS`)."""
+    SET_BUILDERS[name] = builder
 
 
 def _regime_index(regime: str) -> int:
@@ -41,7 +54,7 @@ def _regime_index(regime: str) -> int:
 
 
 def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float = 60.0,
-                 dt: float = 0.03, folder: str | None = None) -> list[ScenarioSpec]:
+                 dt: float = 0.03, folder: str | None = None) -> list[Any]:
     """The specs of a named set for one regime.
 
     Args:
@@ -53,12 +66,12 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
         dt: frame interval.
         folder: mocap only: the folder of .bvh clips (default: the shipped clips).
     """
-    if name == "mocap":
-        from evo.mocap.scenario import MocapSpec, shipped_clips  # lazy: evo.mocap imports this package
-
-        return [MocapSpec(clip=str(path), arm=arm, dt=dt, seed=MOCAP_SEED + 2 * i + j, noise=TRAIN_NOISE,
-                          name=f"mocap-{path.stem}-{arm}")
-                for i, path in enumerate(shipped_clips(folder)) for j, arm in enumerate(("left", "right"))]
+    if name in PLUGIN_SETS:
+        builder = SET_BUILDERS.get(name)
+        if builder is None:
+            importlib.import_module(PLUGIN_SETS[name])  # registers the set
+            builder = SET_BUILDERS[name]
+        return builder(regime=regime, count=count, duration=duration, dt=dt, folder=folder)
     if count < 1:
         raise ScenarioError(f"count must be at least 1, got {count}")
     if name == "train":

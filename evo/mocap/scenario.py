@@ -51,6 +51,7 @@ from scipy.interpolate import BSpline, make_smoothing_spline
 from evo.arm.geometry import ArmGeometry
 from evo.arm.kinematics import sensor_jets
 from evo.fitness.scenario import NoiseSpec, Scenario, ScenarioSpec, misplace, streams, sense
+from evo.fitness.source import cached
 from evo.mocap.arm import ArmFit, arm_track, chain, fit_arm
 from evo.mocap.bvh import CMU_UNIT, read_bvh
 from evo.mocap.errors import MocapError
@@ -123,7 +124,7 @@ def evaluate_splines(splines: tuple[tuple[BSpline, ...], ...], t: np.ndarray) ->
 
 @dataclass(frozen=True)
 class MocapSpec:
-    """A scenario made from a motion-capture clip (duck-typed like ``ScenarioSpec``).
+    """A scenario made from a motion-capture clip (a :class:`~evo.fitness.source.ScenarioSource`).
 
     Attributes:
         clip: a shipped clip's name (``cmu_02_09_swordplay``) or a path to a .bvh file.
@@ -192,10 +193,12 @@ class MocapSpec:
         return "mocap"
 
     def key(self) -> str:
-        """A stable digest of the spec and the clip file's content."""
-        digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
-        spec = repr(replace(self, name="", clip=Path(self.clip).name))
-        return hashlib.sha256((spec + digest).encode()).hexdigest()[:16]
+        """A stable digest of the spec and the clip file's content (the file is read once)."""
+        def compute() -> str:
+            digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
+            spec = repr(replace(self, name="", clip=Path(self.clip).name))
+            return hashlib.sha256((spec + digest).encode()).hexdigest()[:16]
+        return cached(self, "_key", compute)
 
     def fit(self) -> ArmFit:
         """The clip's fitted arm (cached)."""
@@ -218,6 +221,7 @@ class MocapSpec:
         start, end = self.window()
         return end - start
 
+    @property
     def geometry(self) -> ArmGeometry:
         """The clip's nominal arm (its bone lengths), in the left-arm model space."""
         track = self.fit().track
@@ -234,7 +238,7 @@ class MocapSpec:
             t[1:] += time_rng.uniform(-self.jitter, self.jitter, size=n - 1) * self.dt
         splines = angle_splines(str(self.path), self.arm, self.scale, self.smoothing)
         angles, rates, accels = evaluate_splines(splines, start + t)
-        geometry = self.geometry()
+        geometry = self.geometry
         true_geometry = misplace(geometry, self.noise, mount_rng)
         frames = sense(t, angles, rates, accels, true_geometry, self.noise, unit_rng, sample_rng)
         return Scenario(spec=self, frames=frames, geometry=geometry.nominal())
@@ -316,11 +320,7 @@ def equivalent_movement_time(stats: dict[str, float], geometry: ArmGeometry, dt:
 
 def clip_speed(spec: MocapSpec | ScenarioSpec) -> dict[str, float]:
     """Speed statistics and equivalent movement times of a spec's scenario (noise-free)."""
-    if isinstance(spec, MocapSpec):
-        spec = replace(spec, noise=NoiseSpec(quantise=False), jitter=0.0)
-        geometry = spec.geometry()
-    else:
-        spec = replace(spec, noise=NoiseSpec(quantise=False), jitter=0.0)
-        geometry = spec.geometry
+    spec = replace(spec, noise=NoiseSpec(quantise=False), jitter=0.0)
+    geometry = spec.geometry
     stats = speed_stats(spec.simulate())
     return {**stats, **equivalent_movement_time(stats, geometry.nominal(), spec.dt)}

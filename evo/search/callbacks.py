@@ -23,6 +23,7 @@ from evo.atomic import atomic_write_text
 from evo.errors import EvoError
 from evo.estimator.registry import save_config
 from evo.fitness.metrics import QUANTITIES, STATISTICS
+from evo.search.faults import kill_point
 from evo.search.folder import RunFolder, csv_line, hall_columns
 from evo.search.loop import Callback, Generation, RunLoop
 
@@ -55,6 +56,7 @@ class CsvLog(Callback):
         text = "".join(self.rows(loop, gen))
         self.length = self.folder.append(self.filename, text)
         self.hash.update(text.encode())
+        kill_point(f"after-{self.filename}", gen.number)
 
     def state(self) -> dict[str, Any]:
         return {"bytes": self.length, "sha256": self.hash.hexdigest()}
@@ -99,6 +101,7 @@ class HallOfFameFiles(Callback):
 
     def on_generation(self, loop: RunLoop, gen: Generation) -> None:
         self.write(loop)
+        kill_point("after-hall", gen.number)
 
     def on_end(self, loop: RunLoop) -> None:
         if loop.strategy.best is not None:
@@ -117,6 +120,7 @@ class Checkpoint(Callback):
             "settings_digest": self.settings.digest(), "strategy": loop.strategy.state_dict(),
             "loop": loop.state(), "callbacks": {cb.name: cb.state() for cb in self.callbacks if cb.name},
         })
+        kill_point("after-checkpoint", gen.number)
 
 
 def check_checkpoint(checkpoint: dict[str, Any], settings: Any, source: str) -> None:

@@ -89,6 +89,8 @@ def convert_run(folder: Any, trust: bool = False) -> RunSettings:
         raise EvoError(f"{rf.file('settings.toml')}: run format {data.get('run_format')!r}; "
                        f"only format 1 is converted")
     settings = v1_settings(data, str(rf.file("settings.toml")))
+    if not trust:
+        read_v1_checkpoint(rf, trust)  # refuses before the lock file is made
     with rf.lock():
         old = read_v1_checkpoint(rf, trust)
         state = plain(_to_plain(old["strategy"]))
