@@ -30,7 +30,7 @@ from evo.fitness.scenarios import scenario_set
 from evo.search.ga import GeneticAlgorithm
 from evo.search.parallel import Evaluator
 from evo.search.random_search import RandomSearch
-from evo.search.space import SearchSpace
+from evo.estimator.space import ClimberSpace as SearchSpace
 
 
 def parse() -> argparse.Namespace:
@@ -80,13 +80,13 @@ def run_strategy(strategy, fit: Budgeted) -> float:
 
 
 def run_de(space: SearchSpace, fit: Budgeted, seed: int) -> float:
-    d = space.dim
+    d = space.genes.dim
     popsize = 1                                  # scipy's population is popsize * d
     maxiter = max(math.ceil(fit.budget / (popsize * d)) - 1, 0)   # extra evaluations past the budget are not counted
 
     def mapper(func, xs):                        # evaluate a whole DE generation in parallel
         xs = list(xs)
-        return fit.scores([space.from_unit(np.asarray(x)) for x in xs])
+        return fit.scores([space.genes.from_unit(np.asarray(x)) for x in xs])
 
     differential_evolution(lambda x: 0.0, [(0.0, 1.0)] * d, maxiter=maxiter, popsize=popsize, polish=False,
                            tol=0.0, atol=0.0, rng=seed, updating="deferred", workers=mapper)
@@ -99,9 +99,9 @@ def main() -> int:
     specs = scenario_set("train", args.regime, count=args.count, duration=args.duration)
     frames = sum(len(s.simulate()) for s in specs)
     print(f"fitness: {len(specs)} x {args.duration:g} s {args.regime} training scenarios ({frames} frames), "
-          f"halvings {args.halvings}; {space.dim} genes; cores: {os.cpu_count()}; "
+          f"halvings {args.halvings}; {space.genes.dim} genes; cores: {os.cpu_count()}; "
           f"load average {os.getloadavg()[0]:.2f}")
-    genomes = space.sample(args.population, np.random.default_rng(0))
+    genomes = space.genes.sample(args.population, np.random.default_rng(0))
     t1 = timed_generation(space, specs, genomes, 1)
     t2 = timed_generation(space, specs, genomes, 2)
     rows = [["1 worker", f"{t1:.2f}", f"{args.population / t1:.2f}", f"{args.population * frames / t1:,.0f}", "1.00"],
@@ -117,9 +117,9 @@ def main() -> int:
     t0 = time.perf_counter()
     with Evaluator(specs, n_jobs=args.n_jobs) as ev:
         for seed in range(args.seeds):
-            results["GA"].append(run_strategy(GeneticAlgorithm(space, population=args.population, seed=seed),
+            results["GA"].append(run_strategy(GeneticAlgorithm(space.genes, population=args.population, seed=seed, key=space.key),
                                               Budgeted(space, ev, args.budget)))
-            results["random search"].append(run_strategy(RandomSearch(space, population=args.population, seed=seed),
+            results["random search"].append(run_strategy(RandomSearch(space.genes, population=args.population, seed=seed, key=space.key),
                                                          Budgeted(space, ev, args.budget)))
             results["differential evolution"].append(run_de(space, Budgeted(space, ev, args.budget), seed))
             print(f"  seed {seed}: " + ", ".join(f"{k} {v[-1]:.4f}" for k, v in results.items()), file=sys.stderr)

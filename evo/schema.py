@@ -186,12 +186,13 @@ class Matches(Constraint):
 
     pattern: str
     what: str
+    bad: tuple[Any, ...] = ("a/b", "", 3)
 
     def error(self, v: Any) -> str | None:
         return None if isinstance(v, str) and re.fullmatch(self.pattern, v) else f"{self.what}, got {v!r}"
 
     def invalid_examples(self) -> list[Any]:
-        return ["a/b", "", 3]
+        return list(self.bad)
 
 
 def first_item_error(values: Any, item: Constraint) -> str | None:

@@ -16,6 +16,9 @@ before the next candidate only what the last move wrote is copied back (a tail o
 state: the layout puts each sensor block after the ones before it in the chain).
 
 State layout (one float64 row per copy): see the offsets below.
+
+About 410 lines: the compiled hot loop must mirror the reference operation by operation,
+and numba needs its helpers in one module to inline them.
 """
 
 from __future__ import annotations

@@ -19,6 +19,9 @@ space cannot represent (a weight outside the range, a climber setting that diffe
 fixed one) is refused by :meth:`ClimberSpace.encode` with a message naming the gene. A space is
 plain data (:meth:`ClimberSpace.to_dict`, the TOML of ``--space FILE``), validated
 declaratively in :data:`SPACE_SCHEMA`; every error names the file and the key.
+
+Longer than most modules (about 320 lines) because the space declaration, its file schema
+and the codec that must invert it exactly are one unit: splitting them would split one contract.
 """
 
 from __future__ import annotations

@@ -45,6 +45,9 @@ towards it: 1 cm of position, 0.02 rad of hand orientation and 0.3 rad of frame-
 change cost the same, so those frames trade a little accuracy for continuity. The fit's
 residuals (:meth:`ArmFit.residuals`) say how much. Before fitting, one-frame glitches of
 the hand frame (CMU hand markers are noisy) are repaired by slerp (:func:`repair_hand`).
+
+About 450 lines: the arm fit handles two skeleton namings, mirroring and the closed-form
+angle solution with its tests of consistency; each part needs the others' conventions.
 """
 
 from __future__ import annotations

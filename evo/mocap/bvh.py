@@ -21,6 +21,9 @@ and on broken files.
 
 Units: CMU's BVH releases keep the ASF unit, 1 unit = 1/0.45 inch = 0.056444 m
 (:data:`CMU_UNIT`); every length is multiplied by ``scale`` (metres per file unit).
+
+About 370 lines: one file format (parser with line-numbered errors, and its forward
+kinematics), kept together so every error message can name the line it came from.
 """
 
 from __future__ import annotations

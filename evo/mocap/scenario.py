@@ -33,6 +33,9 @@ would be mirrored going in, SPEC §2; the scenario is already in that space.)
 
 **Geometry.** The clip's own bone lengths: ``ArmGeometry().scaled(upper_arm, forearm)``,
 the default mounts kept at the same fraction of each bone.
+
+About 330 lines: the clip-to-scenario pipeline (fit, smooth, sense) and the speed statistics
+that compare clips with the simulator's regimes share the same cached fits.
 """
 
 from __future__ import annotations

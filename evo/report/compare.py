@@ -24,6 +24,7 @@ import pandas as pd
 from joblib import Parallel, delayed
 
 from evo.errors import ScenarioError
+from evo.schema import Interval, OneOf, check_fields, check_value
 from evo.estimator.registry import estimate
 from evo.fitness.fitness import AGGREGATES, FitnessResult, Objective, score_estimates
 from evo.fitness.metrics import frame_errors, wrap_angle
@@ -75,13 +76,12 @@ class CompareSettings:
         if not self.regimes:
             raise ScenarioError("a comparison needs at least one regime")
         for r in self.regimes:
-            if r not in REGIMES:
-                raise ScenarioError(f"unknown regime {r!r}; known: {', '.join(REGIMES)}")
+            check_value(r, OneOf(tuple(REGIMES)), "regime", ScenarioError)
         if SWEEP in self.sets:
             raise ScenarioError("'sweep' is not a --scenarios set: it has no regimes and is always scored "
                                 "for the error-against-T figure (unless --no-sweep)")
-        if self.aggregate not in AGGREGATES:
-            raise ScenarioError(f"aggregate must be one of {', '.join(AGGREGATES)}; got {self.aggregate!r}")
+        check_fields({"aggregate": self.aggregate, "n_jobs": self.n_jobs},
+                     {"aggregate": OneOf(AGGREGATES), "n_jobs": Interval(-64, 4096, integer=True)}, error=ScenarioError)
         if self.n_jobs == 0:
             raise ScenarioError("n_jobs must not be 0")
         Objective.parse(self.objective)

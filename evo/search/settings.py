@@ -56,7 +56,7 @@ RUN_CONSTRAINTS = {
     "stagnation": Interval(0, 10**9, integer=True),
     "n_jobs": Interval(1, 4096, integer=True),
     "backend": OneOf(BACKENDS),
-    "scheduler": Matches(r"[^\s]*", "must be an address such as tcp://host:8786"),
+    "scheduler": Matches(r"[^\s]*", "must be an address such as tcp://host:8786", bad=("two words", 3)),
 }
 
 
