@@ -64,7 +64,9 @@ class Interval(Constraint):
     integer: bool = False
 
     def text(self) -> str:
-        return f"{'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}{')' if self.hi_open else ']'}"
+        def num(x: float) -> str:
+            return str(int(x)) if self.integer and math.isfinite(x) else f"{x:g}"
+        return f"{'(' if self.lo_open else '['}{num(self.lo)}, {num(self.hi)}{')' if self.hi_open else ']'}"
 
     def inside(self, v: float) -> bool:
         return not (v < self.lo or (self.lo_open and v == self.lo) or v > self.hi or (self.hi_open and v == self.hi))
