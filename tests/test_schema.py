@@ -94,3 +94,11 @@ def test_scenario_specs(key, bad):
 
 def test_a_huge_scenario_is_refused_before_allocating():
     refuses(lambda: ScenarioSpec(duration=86_400.0, dt=1e-4), None, "frames", "GiB")
+
+
+@pytest.mark.parametrize("key, bad", cases(__import__("evo.mocap.scenario", fromlist=["x"]).MOCAP_CONSTRAINTS,
+                                           skip=[("start", None), ("end", None), ("smoothing", None)]))
+def test_mocap_specs(key, bad):
+    from evo.mocap.scenario import MocapSpec
+
+    refuses(lambda: MocapSpec(**{"clip": "cmu_02_09_swordplay", key: bad}), bad, key)

@@ -25,6 +25,8 @@ from evo.fitness.metrics import QUANTITIES, STATISTICS, ErrorSums, error_sums
 from evo.fitness.scenario import Scenario, ScenarioSpec
 
 AGGREGATES: tuple[str, ...] = ("mean", "worst", "pooled")
+#: The one declaration of a valid aggregate (run settings, the evaluator, compare use it too).
+AGGREGATE = OneOf(AGGREGATES)
 
 
 @dataclass(frozen=True)
@@ -76,7 +78,7 @@ def _aggregate(values: Iterable[float], how: str) -> float:
 def score_estimates(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray],
                     objective: Objective = Objective(), aggregate: str = "mean") -> FitnessResult:
     """Score given estimates (one (N, 7) array per scenario)."""
-    check_value(aggregate, OneOf(AGGREGATES), "aggregate")
+    check_value(aggregate, AGGREGATE, "aggregate")
     per: dict[str, ErrorSums] = {}
     groups: dict[str, ErrorSums] = {}
     for sc, est in zip(scenarios, estimates):
@@ -113,7 +115,7 @@ class Fitness:
                  aggregate: str = "mean") -> None:
         if not specs:
             raise ConfigError("a fitness needs at least one scenario")
-        check_value(aggregate, OneOf(AGGREGATES), "aggregate")
+        check_value(aggregate, AGGREGATE, "aggregate")
         self.specs = tuple(specs)
         self.objective = Objective.parse(objective) if isinstance(objective, str) else objective
         self.aggregate = aggregate

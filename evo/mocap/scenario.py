@@ -55,6 +55,7 @@ from evo.arm.geometry import ArmGeometry
 from evo.arm.kinematics import sensor_jets
 from evo.fitness.scenario import NoiseSpec, Scenario, ScenarioSpec, misplace, streams, sense
 from evo.fitness.source import cached
+from evo.schema import Interval, Matches, OneOf, check_fields
 from evo.mocap.arm import ArmFit, arm_track, chain, fit_arm
 from evo.mocap.bvh import CMU_UNIT, read_bvh
 from evo.mocap.errors import MocapError
@@ -125,6 +126,17 @@ def evaluate_splines(splines: tuple[tuple[BSpline, ...], ...], t: np.ndarray) ->
     return tuple(np.stack([s[k](t) for s in splines], axis=1) for k in range(3))
 
 
+#: Declared ranges of a clip scenario (start, end and smoothing may also be None).
+MOCAP_CONSTRAINTS = {
+    "clip": Matches(r".+", "must be a clip name or a path", bad=("", 3)),
+    "arm": OneOf(("left", "right")),
+    "start": Interval(0.0, 86_400.0), "end": Interval(0.0, 86_400.0),
+    "dt": Interval(1e-4, 1.0), "jitter": Interval(0.0, 0.5, hi_open=True),
+    "seed": Interval(0, 2**63 - 1, integer=True),
+    "smoothing": Interval(0.0, 1000.0, lo_open=True), "scale": Interval(0.0, 1e6, lo_open=True),
+}
+
+
 @dataclass(frozen=True)
 class MocapSpec:
     """A scenario made from a motion-capture clip (a :class:`~evo.fitness.source.ScenarioSource`).
@@ -157,26 +169,11 @@ class MocapSpec:
     name: str = ""
 
     def __post_init__(self) -> None:
-        if not isinstance(self.clip, str) or not self.clip:
-            raise MocapError(f"clip must be a clip name or a path, got {self.clip!r}")
-        if self.arm not in ("left", "right"):
-            raise MocapError(f"arm must be 'left' or 'right', got {self.arm!r}")
-        for name in ("start", "end"):
-            v = getattr(self, name)
-            if v is not None and not (math.isfinite(v) and v >= 0):
-                raise MocapError(f"{name} must be a time >= 0 in seconds or None, got {v}")
+        values = {k: getattr(self, k) for k in MOCAP_CONSTRAINTS
+                  if not (k in ("start", "end", "smoothing") and getattr(self, k) is None)}
+        check_fields(values, MOCAP_CONSTRAINTS, error=MocapError)
         if self.start is not None and self.end is not None and self.end <= self.start:
             raise MocapError(f"end ({self.end} s) must come after start ({self.start} s)")
-        if not (math.isfinite(self.dt) and 1e-4 <= self.dt <= 1.0):
-            raise MocapError(f"dt must be between 0.0001 and 1 s, got {self.dt}")
-        if not (math.isfinite(self.jitter) and 0.0 <= self.jitter < 0.5):
-            raise MocapError(f"jitter must be in [0, 0.5), got {self.jitter}")
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise MocapError(f"seed must be a non-negative integer, got {self.seed!r}")
-        if self.smoothing is not None and not (math.isfinite(self.smoothing) and self.smoothing > 0):
-            raise MocapError(f"smoothing must be a cut-off frequency > 0 Hz or None, got {self.smoothing}")
-        if not (math.isfinite(self.scale) and self.scale > 0):
-            raise MocapError(f"scale must be positive metres per unit, got {self.scale}")
 
     @property
     def path(self) -> Path:

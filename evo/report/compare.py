@@ -26,7 +26,7 @@ from joblib import Parallel, delayed
 from evo.errors import ScenarioError
 from evo.schema import Interval, OneOf, check_fields, check_value
 from evo.estimator.registry import estimate
-from evo.fitness.fitness import AGGREGATES, FitnessResult, Objective, score_estimates
+from evo.fitness.fitness import AGGREGATE, AGGREGATES, FitnessResult, Objective, score_estimates
 from evo.fitness.metrics import frame_errors, wrap_angle
 from evo.fitness.scenario import REGIMES, Scenario
 from evo.fitness.scenarios import scenario_set
@@ -81,7 +81,7 @@ class CompareSettings:
             raise ScenarioError("'sweep' is not a --scenarios set: it has no regimes and is always scored "
                                 "for the error-against-T figure (unless --no-sweep)")
         check_fields({"aggregate": self.aggregate, "n_jobs": self.n_jobs},
-                     {"aggregate": OneOf(AGGREGATES), "n_jobs": Interval(-64, 4096, integer=True)}, error=ScenarioError)
+                     {"aggregate": AGGREGATE, "n_jobs": Interval(-64, 4096, integer=True)}, error=ScenarioError)
         if self.n_jobs == 0:
             raise ScenarioError("n_jobs must not be 0")
         Objective.parse(self.objective)

@@ -34,11 +34,11 @@ from typing import Any, Sequence
 
 from evo.errors import ConfigError
 from evo.schema import Interval, OneOf, check_fields
-from evo.fitness.fitness import AGGREGATES, FitnessResult, Objective, score
+from evo.fitness.fitness import AGGREGATE, AGGREGATES, FitnessResult, Objective, score
 from evo.fitness.scenario import Scenario
 
 BACKENDS: tuple[str, ...] = ("loky", "multiprocessing", "threading", "dask")
-EVALUATOR_CONSTRAINTS = {"aggregate": OneOf(AGGREGATES), "backend": OneOf(BACKENDS),
+EVALUATOR_CONSTRAINTS = {"aggregate": AGGREGATE, "backend": OneOf(BACKENDS),
                          "n_jobs": Interval(1, 4096, integer=True)}
 
 #: Per-process scenario cache: (spec.key(), label) -> Scenario.

@@ -25,7 +25,7 @@ from evo import __version__
 from evo.errors import ConfigError, EvoError, ScenarioError
 from evo.estimator.family import Codec
 from evo.estimator.registry import DEFAULT_FAMILY, default_space, get_family, space_from_dict
-from evo.fitness.fitness import AGGREGATES, Objective
+from evo.fitness.fitness import AGGREGATE, AGGREGATES, Objective
 from evo.fitness.scenario import ScenarioSpec
 from evo.fitness.scenarios import SETS, scenario_set
 from evo.schema import Interval, IsBool, Matches, OneOf, check_fields
@@ -47,7 +47,7 @@ RUN_CONSTRAINTS = {
     "scenarios_count": Interval(1, 100_000, integer=True),
     "scenario_duration": Interval(0.0, 86_400.0, lo_open=True),
     "dt": Interval(1e-4, 1.0),
-    "aggregate": OneOf(AGGREGATES),
+    "aggregate": AGGREGATE,
     "seed": Interval(0, 2**63 - 1, integer=True),
     "seed_handset": IsBool,
     "hall_of_fame": Interval(1, 10_000, integer=True),
