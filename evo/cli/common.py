@@ -17,18 +17,22 @@ from evo.fitness.scenario import REGIMES, NoiseSpec, ScenarioSpec
 
 def add_geometry_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("arm")
-    g.add_argument("--side", choices=("left", "right"), default="left", help="which arm (default: left)")
-    g.add_argument("--upper-arm", type=float, default=DEFAULT_GEOMETRY.upper_arm, metavar="M",
+    # Defaults are None so a command can tell a given option from a default one (and refuse
+    # options a mode ignores); geometry_from_args fills them in.
+    g.add_argument("--side", choices=("left", "right"), default=None, help="which arm (default: left)")
+    g.add_argument("--upper-arm", type=float, default=None, metavar="M",
                    help=f"shoulder to elbow in metres (default: {DEFAULT_GEOMETRY.upper_arm})")
-    g.add_argument("--forearm", type=float, default=DEFAULT_GEOMETRY.forearm, metavar="M",
+    g.add_argument("--forearm", type=float, default=None, metavar="M",
                    help=f"elbow to wrist in metres (default: {DEFAULT_GEOMETRY.forearm})")
 
 
 def geometry_from_args(args: argparse.Namespace) -> ArmGeometry:
     try:
-        geom = DEFAULT_GEOMETRY.scaled(args.upper_arm, args.forearm)
+        upper = DEFAULT_GEOMETRY.upper_arm if args.upper_arm is None else args.upper_arm
+        fore = DEFAULT_GEOMETRY.forearm if args.forearm is None else args.forearm
+        geom = DEFAULT_GEOMETRY.scaled(upper, fore)
         from dataclasses import replace
-        return replace(geom, side=args.side)
+        return replace(geom, side=args.side or "left")
     except ValueError as exc:
         raise ScenarioError(str(exc)) from None
 
@@ -36,11 +40,11 @@ def geometry_from_args(args: argparse.Namespace) -> ArmGeometry:
 def add_scenario_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("scenario")
     g.add_argument("--seed", type=int, default=0, help="the scenario's seed (default: 0)")
-    g.add_argument("--regime", default="all", choices=tuple(REGIMES),
+    g.add_argument("--regime", default=None, choices=tuple(REGIMES),
                    help="movement-time range: fast 0.25-0.5 s, medium 0.5-1 s, slow 1-2 s, all 0.25-2 s (default: all)")
     g.add_argument("--movement-time", type=float, default=None, metavar="T",
                    help="a fixed movement time in seconds instead of a regime")
-    g.add_argument("--duration", type=float, default=60.0, metavar="S", help="seconds of motion (default: 60)")
+    g.add_argument("--duration", type=float, default=None, metavar="S", help="seconds of motion (default: 60)")
     g.add_argument("--dt", type=float, default=0.03, metavar="S", help="frame interval in seconds (default: 0.03)")
     g.add_argument("--jitter", type=float, default=0.0, metavar="F",
                    help="frame times move by up to ±F·dt, 0 <= F < 0.5 (default: 0)")
@@ -57,9 +61,26 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
 def spec_from_args(args: argparse.Namespace) -> ScenarioSpec:
     noise = NoiseSpec(quantise=not args.no_quantise, idle_noise=args.idle_noise, zero_offset=args.zero_offset,
                       mount_shift=args.mount_shift, mount_tilt=args.mount_tilt)
-    return ScenarioSpec(seed=args.seed, regime=args.regime, movement_time=args.movement_time,
-                        duration=args.duration, dt=args.dt, jitter=args.jitter, noise=noise,
+    return ScenarioSpec(seed=args.seed, regime=args.regime or "all", movement_time=args.movement_time,
+                        duration=60.0 if args.duration is None else args.duration, dt=args.dt, jitter=args.jitter, noise=noise,
                         geometry=geometry_from_args(args))
+
+
+def refuse_ignored(args: argparse.Namespace, names: tuple[str, ...], why: str) -> None:
+    """One error naming every option in ``names`` that was given although ``why`` ignores it."""
+    given = [n for n in names if getattr(args, n, None) is not None]
+    if given:
+        opts = ", ".join("--" + n.replace("_", "-") for n in given)
+        raise EvoError(f"{opts}: not used {why}; leave {'it' if len(given) == 1 else 'them'} out")
+
+
+def check_not_an_input(out: Path | None, *inputs: str | Path | None) -> None:
+    """Refuse an output file that is one of the command's inputs (it would be replaced)."""
+    if out is None:
+        return
+    for i in inputs:
+        if i is not None and Path(i).exists() and out.exists() and out.resolve() == Path(i).resolve():
+            raise EvoError(f"{out}: is also an input of this command; write the output to another file")
 
 
 def read_config(path: str) -> Any:
@@ -89,8 +110,11 @@ def check_output(path: str | None, suffixes: tuple[str, ...]) -> Path | None:
         raise EvoError(f"{p}: the output file must end in {' or '.join(suffixes)}")
     if not p.parent.exists():
         raise EvoError(f"{p}: folder {p.parent} does not exist")
+    if p.is_dir():
+        raise EvoError(f"{p}: is a folder; give a file name")
     return p
 
 
-__all__ = ["add_geometry_args", "geometry_from_args", "add_scenario_args", "spec_from_args",
+__all__ = ["add_geometry_args", "geometry_from_args", "add_scenario_args", "spec_from_args", "refuse_ignored",
+           "check_not_an_input",
            "read_config", "write_table", "check_output", "ConfigError"]

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import os
+import tempfile
 import shlex
 import sys
 from pathlib import Path
@@ -126,17 +128,28 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise EvoError(f"{out}: the output must be a folder")
     contenders = gather(args.contenders, Path(args.handset))
+    for k in contenders:  # a damaged history is refused before hours of scoring, not after
+        if k.history is not None:
+            fig.read_history(k.history)
     log = lambda msg: print(f"evo compare: {msg}", file=sys.stderr)  # noqa: E731
     c = compare(contenders, settings, log=log)
     out.mkdir(parents=True, exist_ok=True)
-    table = c.table[tidy_columns(c.table)]
-    atomic_write_text(out / "compare.csv", table.to_csv(index=False))
-    atomic_write_text(out / "compare.md", table_markdown(table))
-    if c.sweep is not None:
-        atomic_write_text(out / "sweep.csv", c.sweep[["T", *tidy_columns(c.sweep.drop(columns="T"))]].to_csv(index=False))
-    figures = write_figures(c, out)
-    date = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
-    atomic_write_text(out / "report.md", report_markdown(c, figures, command_line(args, settings), date, __version__))
+    # Everything is written into a temporary folder first and moved into place only when all
+    # of it exists, so a failure (a figure, a full disk) leaves the previous report whole.
+    with tempfile.TemporaryDirectory(prefix=".compare-", dir=out) as tmp_name:
+        tmp = Path(tmp_name)
+        table = c.table[tidy_columns(c.table)]
+        atomic_write_text(tmp / "compare.csv", table.to_csv(index=False))
+        atomic_write_text(tmp / "compare.md", table_markdown(table))
+        if c.sweep is not None:
+            atomic_write_text(tmp / "sweep.csv",
+                              c.sweep[["T", *tidy_columns(c.sweep.drop(columns="T"))]].to_csv(index=False))
+        figures = write_figures(c, tmp)
+        date = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
+        atomic_write_text(tmp / "report.md", report_markdown(c, figures, command_line(args, settings), date,
+                                                            __version__))
+        for f in sorted(tmp.iterdir(), key=lambda p: p.name == "report.md"):  # the report last
+            os.replace(f, out / f.name)
     print(score_pivot(c.table).to_string(float_format="{:.4f}".format))
     for v in all_verdicts(c.table, c.sweep):
         print(f"{v.key}: {v.verdict}")

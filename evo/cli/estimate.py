@@ -8,7 +8,7 @@ import pandas as pd
 
 from evo.arm.geometry import ANGLE_NAMES
 from evo.atomic import atomic_path
-from evo.cli.common import add_geometry_args, check_output, geometry_from_args, read_config
+from evo.cli.common import add_geometry_args, check_not_an_input, check_output, geometry_from_args, read_config
 from evo.estimator import BASELINES, make_estimator
 from evo.fitness.frames import read_frames
 from evo.fitness.metrics import metrics_table
@@ -33,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     out = check_output(args.output, (".parquet", ".csv"))
+    check_not_an_input(out, args.frames, args.config)
     frames = read_frames(args.frames)
     geometry = geometry_from_args(args)
     target = read_config(args.config) if args.config else args.baseline

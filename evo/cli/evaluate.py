@@ -52,6 +52,8 @@ def _regimes(text: str) -> list[str]:
             raise ScenarioError(f"unknown regime {r!r}; known: {', '.join(REGIMES)}")
     if not names:
         raise ScenarioError("--regimes needs at least one regime")
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"--regimes names a regime twice: {text}")
     return names
 
 

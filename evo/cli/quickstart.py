@@ -39,6 +39,17 @@ def run(args: argparse.Namespace) -> int:
     from evo.cli import main as evo_main
 
     out = Path(args.out)
+    # Every flag is checked before anything is deleted: the run's settings and strategy are
+    # built now exactly as the evolve step will build them.
+    from evo.search.settings import RunSettings, make_strategy
+
+    make_strategy(RunSettings(name="run", regime="all", generations=args.generations, scenarios_count=1,
+                              scenario_duration=args.duration, n_jobs=args.n_jobs, seed=args.seed,
+                              strategy_params=(("population", args.population),)))
+    if out.is_symlink():
+        raise EvoError(f"{out}: is a symbolic link; give a plain folder as --out")
+    if out.exists() and not out.is_dir():
+        raise EvoError(f"{out}: is a file, not a folder; give another --out")
     if out.exists():
         if not (out / MARKER).exists():
             raise EvoError(f"{out}: exists and was not made by evo quickstart; give another --out")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from evo.cli.common import add_geometry_args, add_scenario_args, check_output, spec_from_args
+from evo.cli.common import add_geometry_args, add_scenario_args, check_output, refuse_ignored, spec_from_args
 from evo.fitness.frames import write_frames
 from evo.fitness.scenario import NoiseSpec, simulate
 
@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a .bvh clip, or the name of a shipped clip (e.g. cmu_02_09_swordplay): its arm's motion "
                         "replaces the generated one; --regime, --movement-time, --duration and the arm options "
                         "do not apply (the clip's own bone lengths are used); dt, jitter, seed and noise do")
-    m.add_argument("--arm", choices=("left", "right"), default="right",
+    m.add_argument("--arm", choices=("left", "right"), default=None,
                    help="which arm of the clip (default: right; either is expressed as a left arm)")
     m.add_argument("--start", type=float, default=None, metavar="S", help="window start in seconds (default: clip start)")
     m.add_argument("--end", type=float, default=None, metavar="S", help="window end in seconds (default: clip end)")
@@ -43,13 +43,15 @@ def mocap_spec_from_args(args: argparse.Namespace):
     noise = NoiseSpec(quantise=not args.no_quantise, idle_noise=args.idle_noise, zero_offset=args.zero_offset,
                       mount_shift=args.mount_shift, mount_tilt=args.mount_tilt)
     smoothing = DEFAULT_SMOOTHING if args.smoothing is None else args.smoothing
-    return MocapSpec(clip=args.mocap, arm=args.arm, start=args.start, end=args.end, dt=args.dt,
+    return MocapSpec(clip=args.mocap, arm=args.arm or "right", start=args.start, end=args.end, dt=args.dt,
                      jitter=args.jitter, seed=args.seed, noise=noise, smoothing=smoothing)
 
 
 def run(args: argparse.Namespace) -> int:
     out = check_output(args.output, (".parquet", ".csv"))
     if args.mocap is not None:
+        refuse_ignored(args, ("regime", "movement_time", "duration", "side", "upper_arm", "forearm"),
+                       "with --mocap (the clip gives the motion and the arm)")
         spec = mocap_spec_from_args(args)
         scenario = spec.simulate()
         write_frames(scenario.frames, out)
@@ -57,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {len(scenario)} frames ({spec.duration:.3g} s of {spec.path.name}, {spec.arm} arm as a left "
               f"arm, upper arm {g.upper_arm:.3f} m, forearm {g.forearm:.3f} m) to {out}")
         return 0
+    refuse_ignored(args, ("arm", "start", "end", "smoothing"), "without --mocap")
     spec = spec_from_args(args)
     scenario = simulate(spec)
     write_frames(scenario.frames, out)

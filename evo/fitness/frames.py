@@ -101,7 +101,15 @@ def _block(df: pd.DataFrame, names: list[str], path: Path, required: bool) -> np
     missing = [c for c in names if c not in df.columns]
     if missing:
         raise FramesError(f"{path}: missing column(s) {', '.join(missing)}")
-    arr = df[names].to_numpy(dtype=float)
+    # Text, lists or other objects in a column: name the first cell that is not a number.
+    block = df[names].apply(pd.to_numeric, errors="coerce")
+    for c in names:
+        if df[c].dtype == object or df[c].dtype.kind not in "biuf":
+            nan = block[c].isna() & ~df[c].isna()
+            if nan.any():
+                row = int(np.argmax(nan.to_numpy()))
+                raise FramesError(f"{path}: row {row + 1}, column {c}: not a number ({str(df[c].iloc[row])[:40]!r})")
+    arr = block.to_numpy(dtype=float)
     bad = np.argwhere(~np.isfinite(arr))
     if len(bad):
         row, col = bad[0]

@@ -211,8 +211,8 @@ def read_bvh(path: str | Path, scale: float = CMU_UNIT) -> Motion:
                 raise MocapError(f"{path}, line {lineno}: Frames must be at least 1, got {frames}")
         else:
             frame_time = _number(value, path, lineno, "Frame Time")
-            if frame_time <= 0:
-                raise MocapError(f"{path}, line {lineno}: Frame Time must be positive, got {value}")
+            if not 1e-5 <= frame_time <= 10.0:
+                raise MocapError(f"{path}, line {lineno}: Frame Time must be between 0.00001 and 10 s, got {value}")
     rows = []
     first_row_line = i + 1
     for k in range(i, len(lines)):

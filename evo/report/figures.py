@@ -66,11 +66,18 @@ def read_history(path: Path) -> pd.DataFrame:
     path = Path(path)
     try:
         df = pd.read_csv(path)
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise ConfigError(f"{path}: cannot read the run history ({exc})") from None
     missing = [c for c in HISTORY_COLUMNS if c not in df.columns]
     if missing:
         raise ConfigError(f"{path}: the run history has no column {', '.join(missing)}")
+    for c in df.columns:
+        values = pd.to_numeric(df[c], errors="coerce")
+        bad = (values.isna() & df[c].notna()) | ~np.isfinite(values.fillna(0.0))
+        if bad.any():
+            row = int(np.argmax(bad.to_numpy()))
+            raise ConfigError(f"{path}: line {row + 2}, column {c}: not a finite number ({df[c].iloc[row]!r})")
+        df[c] = values
     return df
 
 

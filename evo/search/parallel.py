@@ -30,6 +30,9 @@ Results come back in submission order on every backend (``return_as="list"``).
 from __future__ import annotations
 
 import contextlib
+import os
+import threading
+import time
 from typing import Any, Sequence
 
 from evo.errors import ConfigError
@@ -57,9 +60,32 @@ def cached_scenarios(specs: Sequence[Any]) -> list[Scenario]:
     return out
 
 
+_WATCHING = False
+
+
+def watch_parent(interval: float = 1.0) -> None:
+    """In a worker process: exit when the process that started it is gone (a parent killed
+    with SIGKILL cannot stop its workers; they would otherwise run on, orphaned, until their
+    idle timeout). A daemon thread compares ``os.getppid()`` with the first one it saw."""
+    global _WATCHING
+    if _WATCHING:
+        return
+    _WATCHING = True
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(interval)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="evo-parent-watch", daemon=True).start()
+
+
 def evaluate_one(config: Any, specs: tuple[Any, ...], objective: Objective,
-                 aggregate: str) -> FitnessResult:
+                 aggregate: str, in_worker: bool = False) -> FitnessResult:
     """What a worker runs: the score of one config over the (cached) scenarios of ``specs``."""
+    if in_worker:
+        watch_parent()
     return score(config, cached_scenarios(specs), objective, aggregate)
 
 
@@ -139,5 +165,7 @@ class Evaluator:
             raise RuntimeError("use the Evaluator as a context manager ('with Evaluator(...) as ev:')")
         from joblib import delayed
 
-        return self._parallel(delayed(evaluate_one)(c, self.specs, self.objective, self.aggregate)
+        # loky and multiprocessing workers are this process's children: they watch it.
+        in_worker = self.backend in ("loky", "multiprocessing")
+        return self._parallel(delayed(evaluate_one)(c, self.specs, self.objective, self.aggregate, in_worker)
                               for c in configs)
