@@ -1,0 +1,286 @@
+"""The three-part view drawn with matplotlib (thesis: "Automatic testing"): the pose view
+(truth and estimate skeletons side by side in 3-D), the sensor view (grouped x, y, z bars of
+the readings and of each estimate's residual, in g) and the configuration plot (each angle
+over time, truth green and estimate red, a vertical cursor at the current frame, the
+shoulder's a1 at the bottom and the wrist's a7 at the top, as the thesis orders them).
+
+Everything that changes from frame to frame is an artist whose data is set in place
+(``set_data_3d``, ``set_height``, ``set_xdata``), so a window can redraw only those artists
+over a saved background (blitting, see :class:`Blitter`); nothing else is re-created per frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from matplotlib.artist import Artist
+from matplotlib.figure import Figure
+from matplotlib.gridspec import GridSpec, GridSpecFromSubplotSpec
+
+from evo.arm.geometry import ANGLE_NAMES, SENSOR_NAMES
+from evo.view.scene import Scene
+
+TRUTH_COLOUR = "tab:green"
+#: Colours of the first, second, ... estimate (the thesis's estimate is red).
+ESTIMATE_COLOURS: tuple[str, ...] = ("tab:red", "tab:blue", "tab:purple", "tab:orange")
+AXIS_COLOURS: tuple[str, ...] = ("#e377c2", "#bcbd22", "#17becf")  # x, y, z of sensors and bars
+#: Length of the drawn sensor axes, m.
+AXIS_LENGTH = 0.12
+#: The bars' range in g (the WiiMote reads about ±3.6 g).
+BAR_LIMIT_G = 4.0
+
+
+def colour_of(i: int) -> str:
+    return ESTIMATE_COLOURS[i % len(ESTIMATE_COLOURS)]
+
+
+@dataclass(frozen=True, eq=False)
+class FrameData:
+    """One frame of the view, as numbers.
+
+    Attributes:
+        t: the frame's time, s.
+        readings: observed readings (3, 3) in g.
+        chains: per skeleton name ("truth" first when known): its chain points (5, 3).
+        sensors: per skeleton name: sensor positions (3, 3).
+        axes: per skeleton name: sensor frames (3, 3, 3).
+        residuals: per estimate name: observed minus expected readings (3, 3) in g.
+    """
+
+    t: float
+    readings: np.ndarray
+    chains: dict[str, np.ndarray]
+    sensors: dict[str, np.ndarray]
+    axes: dict[str, np.ndarray]
+    residuals: dict[str, np.ndarray]
+
+
+def frame_data(scene: Scene, k: int) -> FrameData:
+    """Frame ``k`` of a scene."""
+    skels = ({"truth": scene.truth_skeleton} if scene.truth_skeleton is not None else {}) | scene.skeletons
+    return FrameData(t=float(scene.t[k]), readings=scene.readings[k],
+                     chains={n: s.chain[k] for n, s in skels.items()},
+                     sensors={n: s.sensors[k] for n, s in skels.items()},
+                     axes={n: s.axes[k] for n, s in skels.items()},
+                     residuals={n: r[k] for n, r in scene.residuals.items()})
+
+
+def axis_segments(sensors: np.ndarray, axes: np.ndarray, j: int, length: float = AXIS_LENGTH) -> np.ndarray:
+    """Axis j of the three sensors as one polyline of segments split by NaN rows: (9, 3)."""
+    out = np.full((9, 3), np.nan)
+    out[0::3] = sensors
+    out[1::3] = sensors + length * axes[:, :, j]
+    return out
+
+
+def bar_positions(n_sets: int) -> np.ndarray:
+    """x of each bar: (3 sensors, n_sets, 3 axes); sets of one sensor side by side, gaps between sensors."""
+    x = np.empty((3, n_sets, 3))
+    for s in range(3):
+        for b in range(n_sets):
+            x[s, b] = s * (4 * n_sets + 1) + 4 * b + np.arange(3)
+    return x
+
+
+class PoseView:
+    """One skeleton in its own 3-D axes: bones, sensor units and their axes."""
+
+    def __init__(self, ax, name: str, title: str, colour: str, reach: float) -> None:
+        self.ax, self.name = ax, name
+        nan = np.full(2, np.nan)
+        self.bones, = ax.plot(nan, nan, nan, color=colour, lw=3, marker="o", ms=3)
+        self.units, = ax.plot(nan, nan, nan, ls="", marker="s", ms=6, color="black")
+        self.unit_axes = [ax.plot(nan, nan, nan, color=c, lw=1.5)[0] for c in AXIS_COLOURS]
+        ax.set_xlim(-reach, reach)
+        ax.set_ylim(-reach, reach)
+        ax.set_zlim(-reach, reach)
+        ax.set_box_aspect((1, 1, 1), zoom=1.35)
+        ax.set_autoscale_on(False)
+        for axis, label in ((ax.xaxis, "X fwd"), (ax.yaxis, "Y"), (ax.zaxis, "Z up")):
+            axis.set_ticklabels([])
+            axis.set_label_text(label, fontsize=7)
+            axis.labelpad = -12
+        ax.set_title(title, color=colour, fontsize=9, pad=0)
+        ax.view_init(elev=18, azim=30)
+
+    @property
+    def artists(self) -> list[Artist]:
+        return [self.bones, self.units, *self.unit_axes]
+
+    def show(self, chain: np.ndarray, sensors: np.ndarray, axes: np.ndarray) -> None:
+        self.bones.set_data_3d(*chain.T)
+        self.units.set_data_3d(*sensors.T)
+        for j, line in enumerate(self.unit_axes):
+            line.set_data_3d(*axis_segments(sensors, axes, j).T)
+
+
+class SensorView:
+    """Grouped bars per sensor: the readings, then each estimate's residual, x y z each, in g."""
+
+    def __init__(self, ax, estimate_names: Sequence[str]) -> None:
+        self.ax = ax
+        self.sets = ["readings", *estimate_names]
+        self.x = bar_positions(len(self.sets))
+        self.bars: dict[str, list[list]] = {}  # set name -> [sensor][axis] rectangle
+        for b, name in enumerate(self.sets):
+            rects = []
+            for s in range(3):
+                cont = ax.bar(self.x[s, b], np.zeros(3), width=0.9, color=AXIS_COLOURS,
+                              edgecolor="black" if b == 0 else colour_of(b - 1), lw=0.6 if b == 0 else 1.2,
+                              hatch=None if b == 0 else "///", alpha=1.0 if b == 0 else 0.75)
+                rects.append(list(cont.patches))
+            self.bars[name] = rects
+        ax.axhline(0, color="black", lw=0.6)
+        ax.set_ylim(-BAR_LIMIT_G, BAR_LIMIT_G)
+        ax.set_xlim(self.x.min() - 1, self.x.max() + 1)
+        centres = self.x.mean(axis=2)
+        ticks = [centres[s, b] for s in range(3) for b in range(len(self.sets))]
+        labels = [("read\n" + SENSOR_NAMES[s]) if b == 0 else "res" for s in range(3) for b in range(len(self.sets))]
+        ax.set_xticks(ticks, labels, fontsize=7)
+        for b, tick in enumerate(ax.get_xticklabels()):
+            if b % len(self.sets):
+                tick.set_color(colour_of(b % len(self.sets) - 1))  # a residual's label in its estimate's colour
+        ax.set_ylabel("g", fontsize=8)
+        ax.tick_params(axis="y", labelsize=7)
+        ax.grid(axis="y", alpha=0.3)
+        ax.set_title("readings x y z | residuals: observed − expected (g)", fontsize=9)
+
+    @property
+    def artists(self) -> list[Artist]:
+        return [r for rects in self.bars.values() for row in rects for r in row]
+
+    def show(self, readings: np.ndarray, residuals: dict[str, np.ndarray]) -> None:
+        for name, values in (("readings", readings), *residuals.items()):
+            for s in range(3):
+                for j in range(3):
+                    # A negative height draws downwards from 0 (matplotlib Rectangle).
+                    self.bars[name][s][j].set_height(float(values[s, j]))
+
+    def heights(self, name: str) -> np.ndarray:
+        """The drawn heights (3 sensors, 3 axes) of one set of bars, in g."""
+        return np.array([[r.get_height() for r in row] for row in self.bars[name]])
+
+
+class ConfigPlot:
+    """Seven stacked axes (a1 at the bottom) with truth and estimates over time and a cursor."""
+
+    def __init__(self, fig: Figure, spec, scene: Scene) -> None:
+        grid = GridSpecFromSubplotSpec(7, 1, subplot_spec=spec, hspace=0.08)
+        self.axes = []
+        for row in range(7):
+            i = 6 - row  # a7 in the top row, a1 in the bottom one
+            ax = fig.add_subplot(grid[row], sharex=self.axes[0] if self.axes else None)
+            self.axes.append(ax)
+        self.axes = self.axes[::-1]  # self.axes[i] is angle i's axes
+        self.cursors = []
+        for i, ax in enumerate(self.axes):
+            if scene.truth is not None:
+                ax.plot(scene.t, scene.truth[:, i], color=TRUTH_COLOUR, lw=1.1)
+            for b, est in enumerate(scene.estimates.values()):
+                ax.plot(scene.t, est[:, i], color=colour_of(b), lw=0.9)
+            ax.set_ylabel(ANGLE_NAMES[i], rotation=0, labelpad=12, fontsize=8, va="center")
+            ax.tick_params(labelsize=6)
+            ax.grid(alpha=0.25)
+            self.cursors.append(ax.axvline(scene.t[0], color="black", lw=1.0))
+            if i > 0:
+                ax.tick_params(labelbottom=False)
+        self.axes[0].set_xlabel("t (s)", fontsize=8)
+        self.axes[0].set_xlim(scene.t[0], scene.t[-1])
+
+    @property
+    def artists(self) -> list[Artist]:
+        return list(self.cursors)
+
+    def move(self, t: float) -> None:
+        for c in self.cursors:
+            c.set_xdata([t, t])
+
+
+class ViewFigure:
+    """The three parts on one figure: poses and sensor bars on top, the configuration plot below.
+
+    Args:
+        scene: what to draw.
+        fig: an empty figure (from pyplot for a window, or a plain ``Figure`` for files).
+        config_plot: draw the configuration plot (the live view draws its own rolling one).
+    """
+
+    def __init__(self, scene: Scene, fig: Figure, config_plot: bool = True) -> None:
+        self.scene, self.fig = scene, fig
+        names = list(scene.estimates)
+        skel_names = (["truth"] if scene.has_truth else []) + names
+        grid = GridSpec(2, 1, figure=fig, height_ratios=(1.2, 1.0), hspace=0.12,
+                        left=0.05, right=0.99, top=0.95, bottom=0.1 if config_plot else 0.06)
+        top = GridSpecFromSubplotSpec(1, len(skel_names) + 1, subplot_spec=grid[0], wspace=0.12,
+                                      width_ratios=[1.0] * len(skel_names) + [1.5])
+        g = scene.geometry
+        # The arm's reach plus part of the held object: the tip may leave the box; the arm never does.
+        reach = g.upper_arm + g.forearm + 0.25
+        self.poses: dict[str, PoseView] = {}
+        for i, name in enumerate(skel_names):
+            ax = fig.add_subplot(top[0, i], projection="3d")
+            colour = TRUTH_COLOUR if name == "truth" else colour_of(names.index(name))
+            title = "truth (input)" if name == "truth" else f"estimate: {name}"
+            self.poses[name] = PoseView(ax, name, title, colour, reach)
+        self.sensor = SensorView(fig.add_subplot(top[0, len(skel_names)]), names)
+        self.config = ConfigPlot(fig, grid[1], scene) if config_plot else None
+        self.clock = fig.text(0.01, 0.975, "", fontsize=10, va="top", family="monospace")
+        fig.suptitle(scene.label + ("" if scene.has_truth else "  (no truth)"), fontsize=10, x=0.5, y=0.99)
+        self.k = -1
+
+    @property
+    def artists(self) -> list[Artist]:
+        """Every artist that changes from frame to frame (what a blitter redraws)."""
+        out = [a for p in self.poses.values() for a in p.artists] + self.sensor.artists + [self.clock]
+        return out + (self.config.artists if self.config is not None else [])
+
+    def show(self, data: FrameData) -> None:
+        """Put one frame's data into the artists (drawing is the caller's business)."""
+        for name, pose in self.poses.items():
+            pose.show(data.chains[name], data.sensors[name], data.axes[name])
+        self.sensor.show(data.readings, data.residuals)
+        if self.config is not None:
+            self.config.move(data.t)
+        self.clock.set_text(f"t = {data.t:8.3f} s")
+
+    def update(self, k: int) -> None:
+        """Show frame ``k`` of the scene."""
+        self.k = int(k)
+        self.show(frame_data(self.scene, self.k))
+        self.clock.set_text(f"t = {self.scene.t[self.k]:8.3f} s   frame {self.k + 1}/{len(self.scene)}")
+
+
+class Blitter:
+    """Redraw only the changing artists over a saved background (matplotlib's blitting
+    pattern, "Faster rendering by using blitting" in its docs): a full draw caches the
+    background without the animated artists; an update restores it, draws the artists and
+    blits the figure's box to the screen.
+    """
+
+    def __init__(self, fig: Figure, artists: Sequence[Artist]) -> None:
+        self.fig, self.canvas = fig, fig.canvas
+        self.artists = list(artists)
+        for a in self.artists:
+            a.set_animated(True)
+        self.background = None
+        self._cid = self.canvas.mpl_connect("draw_event", self._on_draw)
+
+    def _on_draw(self, event) -> None:
+        self.background = self.canvas.copy_from_bbox(self.fig.bbox)
+        self._draw_artists()
+
+    def _draw_artists(self) -> None:
+        for a in self.artists:
+            self.fig.draw_artist(a)
+
+    def update(self) -> None:
+        """Redraw the animated artists (a full draw first, if there is no background yet)."""
+        if self.background is None:
+            self.canvas.draw()  # the draw_event caches the background and draws the artists
+        else:
+            self.canvas.restore_region(self.background)
+            self._draw_artists()
+        self.canvas.blit(self.fig.bbox)
+        self.canvas.flush_events()

@@ -1,0 +1,171 @@
+"""The interactive window: the three-part view played at real time (thesis: "Automatic
+testing"; issue 10).
+
+:class:`Clock` is the playback state as a pure object (a stream time that advances with the
+wall clock times a speed, and the keys that change it), so it is tested without a window.
+:class:`Player` puts a :class:`~evo.view.draw.ViewFigure` in a pyplot window with a time
+slider (``matplotlib.widgets.Slider``) and a GUI timer. Each tick shows the stream frame at
+the clock's time: when drawing is slower than the stream, display frames are skipped and
+playback stays in real time. Only the changing artists are redrawn (blitting).
+
+Keys: space pause/play · right/left one frame (pauses) · up/down or +/- faster/slower
+(×2, from 1/16 to 16) · pageup/pagedown jump 5 s · home/end start/end · 0 real time.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from evo.view.draw import Blitter, ViewFigure
+from evo.view.scene import Scene, index_at
+
+SPEEDS_MIN, SPEEDS_MAX = 1 / 16, 16.0
+JUMP_S = 5.0
+KEYS_HELP = ("space pause · ←/→ step · ↑/↓ or +/- speed · PgUp/PgDn ±5 s · Home/End · 0 real time · "
+             "drag the slider")
+
+
+@dataclass
+class Clock:
+    """Playback state over frame times ``t``: the current stream time, paused or playing, speed.
+
+    ``tick(now)`` advances the time by the wall time since the last tick × speed and returns
+    the frame to show; keys change the state (:meth:`key`).
+    """
+
+    t: np.ndarray
+    speed: float = 1.0
+    playing: bool = True
+    time: float = field(default=0.0)
+    _last: float | None = None
+
+    def __post_init__(self) -> None:
+        self.t = np.asarray(self.t, dtype=float)
+        self.time = float(self.t[0])
+
+    @property
+    def frame(self) -> int:
+        return index_at(self.t, self.time)
+
+    def seek(self, time: float) -> int:
+        self.time = float(np.clip(time, self.t[0], self.t[-1]))
+        return self.frame
+
+    def step(self, frames: int) -> int:
+        self.playing = False
+        k = int(np.clip(self.frame + frames, 0, len(self.t) - 1))
+        self.time = float(self.t[k])
+        return k
+
+    def tick(self, now: float) -> int:
+        """The frame to show at wall time ``now`` (s); stops at the end."""
+        if self.playing and self._last is not None:
+            self.seek(self.time + (now - self._last) * self.speed)
+            if self.time >= self.t[-1]:
+                self.playing = False
+        self._last = now
+        return self.frame
+
+    def key(self, key: str) -> bool:
+        """Apply a key (matplotlib's key names); True if it was one of the player's keys."""
+        if key == " ":
+            if not self.playing and self.time >= self.t[-1]:
+                self.time = float(self.t[0])  # play again from the start
+            self.playing = not self.playing
+        elif key == "right":
+            self.step(1)
+        elif key == "left":
+            self.step(-1)
+        elif key in ("up", "+", "="):
+            self.speed = min(self.speed * 2, SPEEDS_MAX)
+        elif key in ("down", "-"):
+            self.speed = max(self.speed / 2, SPEEDS_MIN)
+        elif key == "0":
+            self.speed = 1.0
+        elif key == "pageup":
+            self.seek(self.time + JUMP_S)
+        elif key == "pagedown":
+            self.seek(self.time - JUMP_S)
+        elif key == "home":
+            self.seek(self.t[0])
+        elif key == "end":
+            self.seek(self.t[-1])
+        else:
+            return False
+        return True
+
+
+class Player:
+    """The view in a pyplot window, playing a scene.
+
+    Args:
+        scene: what to show.
+        size: window size in pixels.
+        speed: initial playback speed (1: real time).
+        display_fps: how often the timer ticks (redraws happen only when the frame changes).
+    """
+
+    def __init__(self, scene: Scene, size: tuple[int, int] = (1280, 800), speed: float = 1.0,
+                 display_fps: float = 30.0) -> None:
+        import matplotlib.pyplot as plt
+        from matplotlib.widgets import Slider
+
+        self.scene = scene
+        self.fig = plt.figure(figsize=(size[0] / 100, size[1] / 100), dpi=100)
+        self.view = ViewFigure(scene, self.fig)
+        self.clock = Clock(scene.t, speed=speed)
+        ax = self.fig.add_axes((0.12, 0.015, 0.6, 0.025))
+        self.slider = Slider(ax, "t (s)", float(scene.t[0]), float(scene.t[-1]), valinit=float(scene.t[0]))
+        self.slider.on_changed(self._on_slider)
+        self.status = self.fig.text(0.99, 0.975, "", ha="right", va="top", fontsize=8)
+        self.fig.text(0.99, 0.003, KEYS_HELP, ha="right", va="bottom", fontsize=7, color="0.4")
+        slider_artists = [self.slider.poly, self.slider.valtext, getattr(self.slider, "_handle", None)]
+        self.blitter = Blitter(self.fig, self.view.artists + [self.status]
+                               + [a for a in slider_artists if a is not None])
+        self.fig.canvas.mpl_connect("key_press_event", self._on_key)
+        self.timer = self.fig.canvas.new_timer(interval=int(1000 / display_fps))
+        self.timer.add_callback(self._on_tick)
+        self._shown = -1
+        self._programmatic = False
+
+    def _on_slider(self, value: float) -> None:
+        if not self._programmatic:  # a user's drag: jump there and pause
+            self.clock.playing = False
+            self.clock.seek(value)
+            self._show(force=True)
+
+    def _on_key(self, event) -> None:
+        if event.key is not None and self.clock.key(event.key):
+            self._show(force=True)
+
+    def _on_tick(self) -> None:
+        self.clock.tick(_time.perf_counter())
+        self._show()
+
+    def _show(self, force: bool = False) -> None:
+        k = self.clock.frame
+        if k == self._shown and not force:
+            return
+        self._shown = k
+        self.view.update(k)
+        state = "playing" if self.clock.playing else "paused"
+        self.status.set_text(f"{state} ×{self.clock.speed:g}")
+        # Move the slider without its own full redraw or callback: the blitter draws it.
+        self._programmatic, drawon = True, self.slider.drawon
+        self.slider.drawon = False
+        try:
+            self.slider.set_val(float(self.scene.t[k]))
+        finally:
+            self.slider.drawon, self._programmatic = drawon, False
+        self.blitter.update()
+
+    def run(self) -> None:
+        """Show the window and play until it is closed."""
+        import matplotlib.pyplot as plt
+
+        self.view.update(0)
+        self.timer.start()
+        plt.show()
