@@ -127,9 +127,11 @@ class SensorView:
         for b, name in enumerate(self.sets):
             rects = []
             for s in range(3):
+                # Residual bars: translucent, edged in their estimate's colour (no hatching:
+                # hatches cost a fifth of the window's frame rate).
                 cont = ax.bar(self.x[s, b], np.zeros(3), width=0.9, color=AXIS_COLOURS,
-                              edgecolor="black" if b == 0 else colour_of(b - 1), lw=0.6 if b == 0 else 1.2,
-                              hatch=None if b == 0 else "///", alpha=1.0 if b == 0 else 0.75)
+                              edgecolor="black" if b == 0 else colour_of(b - 1), lw=0.6 if b == 0 else 1.6,
+                              alpha=1.0 if b == 0 else 0.55)
                 rects.append(list(cont.patches))
             self.bars[name] = rects
         ax.axhline(0, color="black", lw=0.6)

@@ -118,7 +118,7 @@ class Player:
         self.view = ViewFigure(scene, self.fig)
         self.clock = Clock(scene.t, speed=speed)
         ax = self.fig.add_axes((0.12, 0.015, 0.6, 0.025))
-        self.slider = Slider(ax, "t (s)", float(scene.t[0]), float(scene.t[-1]), valinit=float(scene.t[0]))
+        self.slider = Slider(ax, "t (s)", float(scene.t[0]), float(scene.t[-1]), valinit=float(scene.t[0]), valfmt="%.2f s")
         self.slider.on_changed(self._on_slider)
         self.status = self.fig.text(0.99, 0.975, "", ha="right", va="top", fontsize=8)
         self.fig.text(0.99, 0.003, KEYS_HELP, ha="right", va="bottom", fontsize=7, color="0.4")
