@@ -118,3 +118,23 @@ def test_no_display_and_no_save_is_one_line_exit_2(tmp_path):
 def test_view_help_has_an_example():
     proc = subprocess.run([sys.executable, "-m", "evo.cli", "view", "--help"], capture_output=True, text=True)
     assert proc.returncode == 0 and "Examples: evo view" in proc.stdout and "--save" in proc.stdout
+
+
+def test_an_animation_frame_is_the_still_of_the_same_frame(tmp_path):
+    # Animations blit only the changing artists; the result must be what a full draw gives.
+    from evo.view.save import save_animation, save_still
+    from evo.view.sources import scenario_source, scene_of
+
+    sc = scene_of(scenario_source(ScenarioSpec(seed=1, regime="medium", duration=2)), {"gravity": "gravity"})
+    save_animation(sc, [0, 20, 40], tmp_path / "a.gif", 10, (640, 360))
+    save_still(sc, 40, tmp_path / "s.png", (640, 360))
+    save_still(sc, 20, tmp_path / "s20.png", (640, 360))
+    with Image.open(tmp_path / "a.gif") as im:
+        im.seek(2)
+        last = np.asarray(im.convert("RGB")).astype(int)
+    still = np.asarray(Image.open(tmp_path / "s.png").convert("RGB")).astype(int)
+    other = np.asarray(Image.open(tmp_path / "s20.png").convert("RGB")).astype(int)
+
+    def off(a, b):
+        return np.mean(np.abs(a - b).max(axis=2) > 64)
+    assert off(last, still) < 0.002 < off(last, other)  # GIF palettes shift a few pixels

@@ -11,7 +11,8 @@ still (.png) of one frame, or an animation (.gif, .mp4) of a time range.
 - GIF through matplotlib's ``PillowWriter``; MP4 through ``FFMpegWriter`` with the ffmpeg on
   PATH or, failing that, the binary of the ``imageio-ffmpeg`` package (optional extra
   ``evo[video]``), set as ``rcParams["animation.ffmpeg_path"]`` (matplotlib's animation
-  docs). H.264 with yuv420p needs even sizes, so odd ones are refused for MP4.
+  docs). H.264 with yuv420p needs even sizes, so odd ones are refused for MP4. Both grab
+  each frame after blitting only the changing artists (:func:`_blit_writers`).
 - Files are written atomically: to a temporary file with the same suffix (the writers pick
   the format by suffix) inside :func:`evo.atomic.atomic_path`, then renamed.
 """
@@ -32,7 +33,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from evo.atomic import atomic_path
-from evo.view.draw import ViewFigure
+from evo.view.draw import Blitter, ViewFigure
 from evo.view.errors import ViewError
 from evo.view.scene import Scene, index_at
 
@@ -140,26 +141,49 @@ def save_still(scene: Scene, k: int, path: Path | str, size: tuple[int, int] = D
     return path
 
 
+def _blit_writers():
+    """matplotlib's Pillow and FFmpeg writers, grabbing the canvas as it is instead of
+    redrawing the whole figure per frame (their ``grab_frame`` calls ``savefig``, a full
+    redraw, ten times slower than blitting the changed artists). The frame is the Agg
+    canvas's RGBA buffer, the same bytes ``savefig(format="rgba")`` hands them."""
+    from matplotlib.animation import FFMpegWriter, PillowWriter
+    from PIL import Image
+
+    class BlitPillowWriter(PillowWriter):
+        def grab_frame(self, **savefig_kwargs):
+            buf = self.fig.canvas.buffer_rgba()
+            # As PillowWriter: opaque frames go in as RGB, which converts to GIF palettes better.
+            self._frames.append(Image.frombuffer("RGBA", self.frame_size, bytes(buf), "raw", "RGBA", 0, 1)
+                                .convert("RGB"))
+
+    class BlitFFMpegWriter(FFMpegWriter):
+        def grab_frame(self, **savefig_kwargs):
+            self._proc.stdin.write(bytes(self.fig.canvas.buffer_rgba()))  # frame_format "rgba"
+
+    return BlitPillowWriter, BlitFFMpegWriter
+
+
 def save_animation(scene: Scene, indices: list[int], path: Path | str, fps: float,
                    size: tuple[int, int] = DEFAULT_SIZE,
                    progress: Callable[[int, int], None] | None = None) -> Path:
     """The view over ``indices`` (one output frame each) as a GIF or an MP4 at ``fps``."""
-    from matplotlib.animation import FFMpegWriter, PillowWriter
-
+    pillow, ffmpeg = _blit_writers()
     path = Path(path)
     if path.suffix.lower() == ".mp4":
         exe = require_ffmpeg()
         matplotlib.rcParams["animation.ffmpeg_path"] = exe
-        writer = FFMpegWriter(fps=fps)
+        writer = ffmpeg(fps=fps)
     elif path.suffix.lower() == ".gif":
-        writer = PillowWriter(fps=fps)
+        writer = pillow(fps=fps)
     else:
         raise ViewError(f"{path}: animations are written as .gif or .mp4")
     fig, view = figure(scene, size)
+    blit = Blitter(fig, view.artists)
     with _atomic_suffixed(path) as tmp:
         with writer.saving(fig, str(tmp), DPI):
             for i, k in enumerate(indices):
                 view.update(k)
+                blit.update()
                 writer.grab_frame()
                 if progress is not None:
                     progress(i + 1, len(indices))
