@@ -1,6 +1,7 @@
 """Benchmark: frames drawn per second by the view (issue 10).
 
     python bench/view.py [--frames 300] [--save-frames 60] [--size 1280x720] [--estimates 2]
+    python bench/view.py --window 10 [--backend TkAgg]     (a real window; needs a display)
 
 - window update path: :meth:`ViewFigure.update` + :class:`Blitter` (restore the background,
   draw only the changing artists with ``set_data``), on an Agg canvas, which is what a GUI
@@ -37,10 +38,32 @@ from evo.view.save import DPI, ffmpeg_path, figure, parse_size, save_animation  
 from evo.view.sources import scenario_source, scene_of  # noqa: E402
 
 
-def rate(fn, n: int) -> float:
+def rate(fn, n: int, repeats: int = 1) -> float:
+    """Frames per second of ``fn`` drawing ``n`` frames: the best of ``repeats`` (machines here are noisy)."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return n / best
+
+
+def window(scene, size: tuple[int, int], seconds: float, backend: str) -> None:
+    """Play the scene in a real window for ``seconds`` and report the frames drawn per
+    second and how far the playback clock is from the wall clock."""
+    import matplotlib.pyplot as plt
+
+    plt.switch_backend(backend)
+    player = Player(scene, size=size)
+    closer = player.fig.canvas.new_timer(interval=int(seconds * 1000))
+    closer.single_shot = True
+    closer.add_callback(lambda: plt.close(player.fig))
+    closer.start()
     t0 = time.perf_counter()
-    fn()
-    return n / (time.perf_counter() - t0)
+    player.run()
+    wall = time.perf_counter() - t0
+    print(f"window ({backend}, {seconds:g} s of playback): {player.redraws / wall:6.1f} frames drawn/s; "
+          f"stream time {player.clock.time - scene.t[0]:.2f} s in {wall:.2f} s of wall time")
 
 
 def main() -> None:
@@ -49,6 +72,10 @@ def main() -> None:
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--save-frames", type=int, default=60, help="frames per --save measurement (default 60)")
     ap.add_argument("--estimates", type=int, default=2, choices=(1, 2), help="estimates shown (default 2)")
+    ap.add_argument("--window", type=float, default=None, metavar="S",
+                    help="instead: play S seconds in a real window (needs a display)")
+    ap.add_argument("--backend", default="TkAgg", help="the window's backend (default TkAgg)")
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     size = parse_size(args.size)
     n = args.frames
@@ -58,6 +85,9 @@ def main() -> None:
     targets = dict(list(targets.items())[: args.estimates])
     scene = scene_of(source, targets)
     print(f"scene: {len(scene)} frames, truth + {len(targets)} estimate(s), {size[0]}x{size[1]} px")
+    if args.window is not None:
+        window(scene, size, args.window, args.backend)
+        return
 
     fig, view = figure(scene, size)
     blit = Blitter(fig, view.artists)
@@ -68,7 +98,7 @@ def main() -> None:
             view.update(k)
             blit.update()
 
-    print(f"window update path (ViewFigure.update + blit): {rate(blitted, n):7.1f} frames/s")
+    print(f"window update path (ViewFigure.update + blit): {rate(blitted, n, args.repeats):7.1f} frames/s")
 
     player = Player(scene, size=size)
     player._on_tick()
@@ -78,7 +108,7 @@ def main() -> None:
             player.clock.step(1)
             player._show()
 
-    print(f"player tick (clock, slider, blit):            {rate(ticks, n):7.1f} frames/s")
+    print(f"player tick (clock, slider, blit):            {rate(ticks, n, args.repeats):7.1f} frames/s")
 
     for a in view.artists:
         a.set_animated(False)
@@ -118,7 +148,7 @@ def main() -> None:
             live._drawn_len = 0  # force a redraw of the newest frame each time
             live.poll(now=float(k))
 
-    print(f"live view redraw (LiveView.poll):             {rate(polls, n):7.1f} frames/s")
+    print(f"live view redraw (LiveView.poll):             {rate(polls, n, args.repeats):7.1f} frames/s")
     print(f"(numbers: {np.__name__} {np.__version__}, matplotlib {matplotlib.__version__})")
 
 

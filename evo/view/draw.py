@@ -18,6 +18,7 @@ import numpy as np
 from matplotlib.artist import Artist
 from matplotlib.figure import Figure
 from matplotlib.gridspec import GridSpec, GridSpecFromSubplotSpec
+from matplotlib.transforms import Bbox
 
 from evo.arm.geometry import ANGLE_NAMES, SENSOR_NAMES
 from evo.view.scene import Scene
@@ -199,6 +200,12 @@ class ConfigPlot:
         for c in self.cursors:
             c.set_xdata([t, t])
 
+    def cursor_box(self, t_from: float, t_to: float, pad: float = 4.0) -> Bbox:
+        """The screen box (pixels) the cursor sweeps moving from ``t_from`` to ``t_to``."""
+        xs = [self.axes[0].transData.transform((t, 0.0))[0] for t in (t_from, t_to)]
+        y0, y1 = self.axes[0].bbox.y0, self.axes[-1].bbox.y1
+        return Bbox.from_extents(min(xs) - pad, y0 - 1, max(xs) + pad, y1 + 1)
+
 
 class ViewFigure:
     """The three parts on one figure: poses and sensor bars on top, the configuration plot below.
@@ -247,11 +254,23 @@ class ViewFigure:
             self.config.move(data.t)
         self.clock.set_text(f"t = {data.t:8.3f} s")
 
+    def dirty_boxes(self, t_from: float | None) -> list[Bbox]:
+        """The screen boxes that change when the view moves from time ``t_from`` to the
+        shown frame (what a window needs to copy to the screen): every pose and bar axes,
+        the cursor's sweep and the figure's top strip (clock, status)."""
+        fig_box = self.fig.bbox
+        boxes = [p.ax.bbox for p in self.poses.values()] + [self.sensor.ax.bbox]
+        boxes.append(Bbox.from_extents(0, fig_box.y1 - 0.05 * fig_box.height, fig_box.x1, fig_box.y1))
+        if self.config is not None and self.k >= 0:
+            t = float(self.scene.t[self.k])
+            boxes.append(self.config.cursor_box(t if t_from is None else t_from, t))
+        return boxes
+
     def update(self, k: int) -> None:
         """Show frame ``k`` of the scene."""
         self.k = int(k)
         self.show(frame_data(self.scene, self.k))
-        self.clock.set_text(f"t = {self.scene.t[self.k]:8.3f} s   frame {self.k + 1}/{len(self.scene)}")
+        self.clock.set_text(f"t = {self.scene.t[self.k]:8.3f} s   frame {self.k}/{len(self.scene) - 1}")
 
 
 class Blitter:
@@ -277,12 +296,20 @@ class Blitter:
         for a in self.artists:
             self.fig.draw_artist(a)
 
-    def update(self) -> None:
-        """Redraw the animated artists (a full draw first, if there is no background yet)."""
+    def update(self, boxes: Sequence[Bbox] | None = None, flush: bool = True) -> None:
+        """Redraw the animated artists (a full draw first, if there is no background yet)
+        and copy ``boxes`` (screen pixels; default the whole figure) to the screen. Copying
+        only the boxes that changed matters for GUI canvases, whose copy to the screen
+        costs as much as the drawing (TkAgg: about 18 ms for a 1280x720 figure). ``flush``
+        runs the GUI's pending events (needed when no event loop runs, as in a producer's
+        loop; not from a GUI timer, whose event loop does it after the callback)."""
         if self.background is None:
             self.canvas.draw()  # the draw_event caches the background and draws the artists
+            boxes = None
         else:
             self.canvas.restore_region(self.background)
             self._draw_artists()
-        self.canvas.blit(self.fig.bbox)
-        self.canvas.flush_events()
+        for box in [self.fig.bbox] if boxes is None else boxes:
+            self.canvas.blit(box)
+        if flush:
+            self.canvas.flush_events()

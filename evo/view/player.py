@@ -18,6 +18,7 @@ import time as _time
 from dataclasses import dataclass, field
 
 import numpy as np
+from matplotlib.transforms import Bbox
 
 from evo.view.draw import Blitter, ViewFigure
 from evo.view.scene import Scene, index_at
@@ -128,8 +129,10 @@ class Player:
         self.fig.canvas.mpl_connect("key_press_event", self._on_key)
         self.timer = self.fig.canvas.new_timer(interval=int(1000 / display_fps))
         self.timer.add_callback(self._on_tick)
+        self.fig.canvas.mpl_connect("close_event", lambda _event: self.timer.stop())
         self._shown = -1
         self._programmatic = False
+        self.redraws = 0  # frames drawn (a measure of the display rate)
 
     def _on_slider(self, value: float) -> None:
         if not self._programmatic:  # a user's drag: jump there and pause
@@ -149,6 +152,7 @@ class Player:
         k = self.clock.frame
         if k == self._shown and not force:
             return
+        t_from = None if self._shown < 0 else float(self.scene.t[self._shown])
         self._shown = k
         self.view.update(k)
         state = "playing" if self.clock.playing else "paused"
@@ -160,7 +164,10 @@ class Player:
             self.slider.set_val(float(self.scene.t[k]))
         finally:
             self.slider.drawon, self._programmatic = drawon, False
-        self.blitter.update()
+        fig_box = self.fig.bbox  # the slider's strip at the bottom, with its value text
+        slider_box = Bbox.from_extents(0, 0, fig_box.x1, self.slider.ax.bbox.y1 + 4)
+        self.blitter.update(self.view.dirty_boxes(t_from) + [slider_box], flush=False)
+        self.redraws += 1
 
     def run(self) -> None:
         """Show the window and play until it is closed."""
