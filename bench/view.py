@@ -59,11 +59,13 @@ def window(scene, size: tuple[int, int], seconds: float, backend: str) -> None:
     closer.single_shot = True
     closer.add_callback(lambda: plt.close(player.fig))
     closer.start()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     player.run()
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     print(f"window ({backend}, {seconds:g} s of playback): {player.redraws / wall:6.1f} frames drawn/s; "
-          f"stream time {player.clock.time - scene.t[0]:.2f} s in {wall:.2f} s of wall time")
+          f"stream time {player.clock.time - scene.t[0]:.2f} s in {wall:.2f} s of wall time; "
+          f"this process used {cpu:.2f} s of CPU: {player.redraws / cpu:.1f} frames per CPU second "
+          f"(the display server's work not included)")
 
 
 def main() -> None:
@@ -94,7 +96,7 @@ def main() -> None:
     blit.update()
 
     def blitted():
-        for k in range(n):
+        for k in range(n):  # n < the scene's frames, so every update is a new frame
             view.update(k)
             blit.update()
 
@@ -104,6 +106,7 @@ def main() -> None:
     player._on_tick()
 
     def ticks():
+        player.clock.seek(scene.t[0])
         for k in range(n):
             player.clock.step(1)
             player._show()
@@ -143,12 +146,17 @@ def main() -> None:
     for k in range(n):
         live.push(f.t[k], f.observed[k], {name: e[k] for name, e in scene.estimates.items()})
 
+    clock = [0.0]
+
     def polls():
         for k in range(n):
             live._drawn_len = 0  # force a redraw of the newest frame each time
-            live.poll(now=float(k))
+            clock[0] += 1.0
+            live.poll(now=clock[0])
 
+    drawn = live.drawn
     print(f"live view redraw (LiveView.poll):             {rate(polls, n, args.repeats):7.1f} frames/s")
+    assert live.drawn - drawn == n * args.repeats  # every poll redrew (a bench that measured nothing would lie)
     print(f"(numbers: {np.__name__} {np.__version__}, matplotlib {matplotlib.__version__})")
 
 

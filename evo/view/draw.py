@@ -235,7 +235,8 @@ class ViewFigure:
             self.poses[name] = PoseView(ax, name, title, colour, reach)
         self.sensor = SensorView(fig.add_subplot(top[0, len(skel_names)]), names)
         self.config = ConfigPlot(fig, grid[1], scene) if config_plot else None
-        self.clock = fig.text(0.01, 0.975, "", fontsize=10, va="top", family="monospace")
+        # Short and in the default font: text is re-rasterised on every blit, at about 0.1 ms a glyph.
+        self.clock = fig.text(0.01, 0.975, "", fontsize=9, va="top")
         fig.suptitle(scene.label + ("" if scene.has_truth else "  (no truth)"), fontsize=10, x=0.5, y=0.99)
         self.k = -1
 
@@ -252,7 +253,7 @@ class ViewFigure:
         self.sensor.show(data.readings, data.residuals)
         if self.config is not None:
             self.config.move(data.t)
-        self.clock.set_text(f"t = {data.t:8.3f} s")
+        self.clock.set_text(f"t {data.t:.3f} s")
 
     def dirty_boxes(self, t_from: float | None) -> list[Bbox]:
         """The screen boxes that change when the view moves from time ``t_from`` to the
@@ -270,7 +271,7 @@ class ViewFigure:
         """Show frame ``k`` of the scene."""
         self.k = int(k)
         self.show(frame_data(self.scene, self.k))
-        self.clock.set_text(f"t = {self.scene.t[self.k]:8.3f} s   frame {self.k}/{len(self.scene) - 1}")
+        self.clock.set_text(f"t {self.scene.t[self.k]:.3f} s  #{self.k}/{len(self.scene) - 1}")
 
 
 class Blitter:

@@ -155,7 +155,7 @@ class LiveView:
             return False
         data, t, est = self.frame_data()
         self.view.show(data)
-        self.view.clock.set_text(f"t = {data.t:8.3f} s   frames {m}, drawn {self.drawn + 1}")
+        self.view.clock.set_text(f"t {data.t:.3f} s  #{m - 1}")
         self.config.show(t, est)
         self.blitter.update()
         self._last_draw, self._drawn_len = now, m

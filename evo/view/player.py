@@ -106,7 +106,7 @@ class Player:
         scene: what to show.
         size: window size in pixels.
         speed: initial playback speed (1: real time).
-        display_fps: how often the timer ticks (redraws happen only when the frame changes).
+        display_fps: the most redraws per second (a redraw happens only when the frame changes).
     """
 
     def __init__(self, scene: Scene, size: tuple[int, int] = (1280, 800), speed: float = 1.0,
@@ -124,10 +124,15 @@ class Player:
         self.status = self.fig.text(0.99, 0.975, "", ha="right", va="top", fontsize=8)
         self.fig.text(0.99, 0.003, KEYS_HELP, ha="right", va="bottom", fontsize=7, color="0.4")
         slider_artists = [self.slider.poly, self.slider.valtext, getattr(self.slider, "_handle", None)]
-        self.blitter = Blitter(self.fig, self.view.artists + [self.status]
+        # The status changes only on a key press, which redraws the figure: not blitted.
+        self.blitter = Blitter(self.fig, self.view.artists
                                + [a for a in slider_artists if a is not None])
         self.fig.canvas.mpl_connect("key_press_event", self._on_key)
-        self.timer = self.fig.canvas.new_timer(interval=int(1000 / display_fps))
+        # GUI timers re-arm after their callback returns (Tk's "after"), so the period is the
+        # interval plus the drawing time: tick often and let _on_tick hold the display rate.
+        self.period = 1.0 / display_fps
+        self._last_draw = -np.inf
+        self.timer = self.fig.canvas.new_timer(interval=5)
         self.timer.add_callback(self._on_tick)
         self.fig.canvas.mpl_connect("close_event", lambda _event: self.timer.stop())
         self._shown = -1
@@ -144,19 +149,29 @@ class Player:
         if event.key is not None and self.clock.key(event.key):
             self._show(force=True)
 
-    def _on_tick(self) -> None:
-        self.clock.tick(_time.perf_counter())
-        self._show()
+    def _status_text(self) -> str:
+        return f"{'playing' if self.clock.playing else 'paused'} x{self.clock.speed:g}"
 
-    def _show(self, force: bool = False) -> None:
+    def _on_tick(self) -> None:
+        import matplotlib.pyplot as plt
+
+        if not plt.fignum_exists(self.fig.number):  # closed: a last tick may still come
+            self.timer.stop()
+            return
+        now = _time.perf_counter()
+        self.clock.tick(now)
+        if now - self._last_draw >= self.period:
+            if self._show():
+                self._last_draw = now
+
+    def _show(self, force: bool = False) -> bool:
+        """Draw the clock's frame if it is not the one shown (or ``force``); True if drawn."""
         k = self.clock.frame
         if k == self._shown and not force:
-            return
+            return False
         t_from = None if self._shown < 0 else float(self.scene.t[self._shown])
         self._shown = k
         self.view.update(k)
-        state = "playing" if self.clock.playing else "paused"
-        self.status.set_text(f"{state} ×{self.clock.speed:g}")
         # Move the slider without its own full redraw or callback: the blitter draws it.
         self._programmatic, drawon = True, self.slider.drawon
         self.slider.drawon = False
@@ -168,11 +183,17 @@ class Player:
         slider_box = Bbox.from_extents(0, 0, fig_box.x1, self.slider.ax.bbox.y1 + 4)
         self.blitter.update(self.view.dirty_boxes(t_from) + [slider_box], flush=False)
         self.redraws += 1
+        status = self._status_text()
+        if status != self.status.get_text():  # paused, played, sped up: rare, so a full redraw
+            self.status.set_text(status)
+            self.fig.canvas.draw_idle()
+        return True
 
     def run(self) -> None:
         """Show the window and play until it is closed."""
         import matplotlib.pyplot as plt
 
-        self.view.update(0)
+        self.view.update(self.clock.frame)
+        self.status.set_text(self._status_text())
         self.timer.start()
         plt.show()
