@@ -70,14 +70,33 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def has_display() -> bool:
-    """Whether matplotlib can open a window here."""
-    import matplotlib
-
-    if matplotlib.get_backend().lower() in FILE_BACKENDS:
+    """Whether a window could open here: not when the user asked for a file-only backend
+    (``MPLBACKEND=Agg``), nor on Linux without an X or Wayland display."""
+    chosen = os.environ.get("MPLBACKEND", "").lower()
+    if chosen in FILE_BACKENDS:
         return False
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         return False
     return True
+
+
+#: Interactive backends in matplotlib's own order of preference (its automatic choice).
+WINDOW_BACKENDS: tuple[str, ...] = ("macosx", "qtagg", "gtk4agg", "gtk3agg", "tkagg", "wxagg")
+
+
+def window_backend() -> str:
+    """Switch pyplot to a GUI backend and return its name. (Other evo modules select the
+    file-only Agg backend when imported, so the window picks its own.)"""
+    import matplotlib.pyplot as plt
+
+    chosen = os.environ.get("MPLBACKEND")
+    for name in ([chosen] if chosen else []) + list(WINDOW_BACKENDS):
+        try:
+            plt.switch_backend(name)
+            return name
+        except (ImportError, RuntimeError, ValueError):
+            continue
+    raise ViewError("no GUI toolkit for a window (install tkinter or PyQt): use --save FILE.png|.gif|.mp4")
 
 
 def source_from_args(args: argparse.Namespace) -> Source:
@@ -99,6 +118,7 @@ def _check_output_flags(args: argparse.Namespace, size: tuple[int, int]):
     if args.save is None:
         if not has_display():
             raise ViewError("no display to open a window on: use --save FILE.png|.gif|.mp4")
+        window_backend()  # before any work: a missing GUI toolkit is refused at once
         return None
     path = check_output(args.save, size)
     suffix = path.suffix.lower()

@@ -165,7 +165,7 @@ class LiveView:
 
     def start_timer(self) -> object:
         """Poll from the figure's GUI timer at the display rate (for a window); returns the timer."""
-        timer = self.fig.canvas.new_timer(interval=max(1, int(self.period * 1000 / 2)))
+        timer = self.fig.canvas.new_timer(interval=5)  # GUI timers re-arm after the callback; poll holds the rate
         timer.add_callback(self.poll)
         timer.start()
         return timer
