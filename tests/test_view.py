@@ -217,3 +217,34 @@ def test_player_keys_move_the_drawn_frame_and_the_slider(scene):
         assert p.view.k == 50 and not p.clock.playing
     finally:
         plt.close(p.fig)
+
+
+@pytest.mark.skipif(not __import__("os").environ.get("DISPLAY"), reason="needs a display (e.g. Xvfb) for a real window")
+def test_a_real_window_plays_and_answers_keys(scene):
+    import matplotlib.pyplot as plt
+    from matplotlib.backend_bases import KeyEvent
+
+    plt.switch_backend("TkAgg")
+    try:
+        p = Player(scene)
+        seen = []
+
+        def press(key):
+            KeyEvent("key_press_event", p.fig.canvas, key)._process()
+            seen.append((key, p.clock.playing, p.clock.speed, p._shown))
+
+        for ms, key in ((700, " "), (800, "right"), (900, "up"), (1000, "home")):
+            t = p.fig.canvas.new_timer(interval=ms)
+            t.single_shot = True
+            t.add_callback(press, key)
+            t.start()
+        closer = p.fig.canvas.new_timer(interval=1300)
+        closer.single_shot = True
+        closer.add_callback(lambda: plt.close(p.fig))
+        closer.start()
+        p.run()
+        (_, playing, _, paused_at), (_, _, _, stepped), (_, _, speed, _), (_, _, _, home) = seen
+        assert not playing and paused_at > 0 and stepped == paused_at + 1 and speed == 2.0 and home == 0
+        assert p.redraws >= 3
+    finally:
+        plt.switch_backend("Agg")
