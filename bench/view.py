@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 
 from evo.estimator import EstimatorConfig, gravity_only  # noqa: E402
 from evo.fitness.scenario import ScenarioSpec  # noqa: E402
-from evo.view.draw import Blitter  # noqa: E402
+from evo.view.blit import Blitter  # noqa: E402
 from evo.view.live import LiveView  # noqa: E402
 from evo.view.player import Player  # noqa: E402
 from evo.view.save import DPI, ffmpeg_path, figure, parse_size, save_animation  # noqa: E402

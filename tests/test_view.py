@@ -15,12 +15,12 @@ import pytest  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from evo.arm.geometry import ArmGeometry  # noqa: E402
 from evo.arm.kinematics import forward_kinematics, sensor_jets  # noqa: E402
 from evo.arm.sensor import G, readings_from_motion  # noqa: E402
 from evo.estimator import load_config  # noqa: E402
 from evo.fitness.scenario import NoiseSpec, ScenarioSpec  # noqa: E402
-from evo.view.draw import AXIS_LENGTH, Blitter, ViewFigure, frame_data  # noqa: E402
+from evo.view.blit import Blitter  # noqa: E402
+from evo.view.draw import AXIS_LENGTH, ViewFigure, frame_data  # noqa: E402
 from evo.view.player import Clock, Player  # noqa: E402
 from evo.view.scene import backward_accelerations, expected_readings, skeleton  # noqa: E402
 from evo.view.sources import scenario_source, scene_of, session_source  # noqa: E402

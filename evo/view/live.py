@@ -27,7 +27,8 @@ from matplotlib.gridspec import GridSpec, GridSpecFromSubplotSpec
 
 from evo.arm.geometry import ANGLE_NAMES, ArmGeometry
 from evo.arm.sensor import G
-from evo.view.draw import Blitter, FrameData, ViewFigure, colour_of
+from evo.view.blit import Blitter
+from evo.view.draw import FrameData, ViewFigure, colour_of
 from evo.view.scene import build_scene, expected_readings, skeleton
 
 

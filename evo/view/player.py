@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from matplotlib.transforms import Bbox
 
-from evo.view.draw import Blitter, ViewFigure
+from evo.view.blit import Blitter
+from evo.view.draw import ViewFigure
 from evo.view.scene import Scene, index_at
 
 SPEEDS_MIN, SPEEDS_MAX = 1 / 16, 16.0

@@ -33,7 +33,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from evo.atomic import atomic_path
-from evo.view.draw import Blitter, ViewFigure
+from evo.view.blit import Blitter
+from evo.view.draw import ViewFigure
 from evo.view.errors import ViewError
 from evo.view.scene import Scene, index_at
 
