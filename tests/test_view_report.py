@@ -66,3 +66,26 @@ def test_compare_figures_pick_the_best_evolved_and_handset_per_regime(tmp_path):
         with Image.open(tmp_path / name) as im:
             im.load()
             assert im.format == "PNG" and im.size[0] > 600
+
+
+def test_evo_compare_lists_the_configuration_plots_in_its_report(tmp_path):
+    import argparse
+    import shutil
+
+    from evo.cli import compare as compare_cli
+
+    run = tmp_path / "slow-run"
+    run.mkdir()
+    shutil.copy(ROOT / "runs/slow/best.toml", run / "best.toml")
+    p = argparse.ArgumentParser(prog="evo")
+    compare_cli.register(p.add_subparsers(dest="command", required=True))
+    out = tmp_path / "cmp"
+    args = p.parse_args(["compare", str(run), "--regimes", "slow", "--count", "1", "--duration", "4", "--no-sweep",
+                         "--handset", str(ROOT / "runs/handset"), "--n-jobs", "1", "-o", str(out)])
+    assert args.run(args) == 0
+    report = (out / "report.md").read_text()
+    for png in ("config_slow.png", "strip_slow.png"):
+        assert f"]({png})" in report
+        with Image.open(out / png) as im:
+            im.load()
+    assert "best evolved slow-run vs best hand-set" in report

@@ -117,6 +117,8 @@ def write_figures(c: Comparison, out: Path) -> dict[str, str]:
         fig.plot_end_cdfs(errors, kinds, where, out / "end_point_cdf.png")
         written[f"Angle error distributions, {where} (thesis Appendix B)"] = "angle_errors.png"
         written[f"Cumulative end-point error distributions, {where} (thesis Appendix B)"] = "end_point_cdf.png"
+    from evo.report.config_plot import compare_figures  # per regime: configuration plot and stills (issue 10)
+    written.update(compare_figures(c, out))
     return written
 
 
