@@ -1,0 +1,293 @@
+"""Session logs: one documented format, one incremental writer, one validated reader
+(SPEC §7 "Logs keep raw counts losslessly, with per-device timestamps and calibration";
+issue 8 item 3; the format is described in docs/live.md).
+
+A session is a folder:
+
+* ``session.json``: metadata, written atomically before the first sample: ``format`` (1),
+  ``side``, ``start_time`` (UTC, ISO 8601), ``host_clock`` (which clock stamped the
+  samples), ``devices`` (per device: ``role``, ``path``, ``serial``, ``mount``, ``led``,
+  ``calibration`` {``zero``, ``one_g``, ``source``} and the raw EEPROM ``blocks`` in hex),
+  ``runs`` (one entry per recording run: its start, for ``--append``) and ``virtual`` (the
+  double's settings, or null).
+* ``samples.csv``: header ``role,t,x,y,z``, then one line per 0x31 report in arrival order:
+  the device's role, its receive time in seconds since the session's start (host clock,
+  microseconds), and the 10-bit counts X, Y, Z exactly as decoded (lossless).
+* ``events.csv``: header ``t,role,event,detail``: status reports, re-arms, unplugs and
+  re-opens, dropped-report estimates, the end of a run.
+
+The writer flushes both files at least every ``flush_every`` seconds (0.05 s), so a kill
+loses at most the lines written since the last flush; the reader reports a truncated last
+line (a line without its newline: the write a kill interrupted) and its line number, and
+keeps everything before it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+
+from evo.atomic import atomic_write_text
+from evo.live.axes import MOUNTS, ROLES
+from evo.live.errors import SessionError
+from evo.live.protocol import Calibration
+
+FORMAT = 1
+META, SAMPLES, EVENTS = "session.json", "samples.csv", "events.csv"
+SAMPLES_HEADER = "role,t,x,y,z"
+EVENTS_HEADER = "t,role,event,detail"
+REQUIRED_META = ("format", "side", "start_time", "host_clock", "devices")
+NEWLINE = b"\n"
+REQUIRED_DEVICE = ("role", "path", "serial", "mount", "calibration")
+
+
+def refuse_existing(folder: Path, append: bool) -> None:
+    """A folder already holding a session is refused unless ``append``."""
+    if (folder / META).exists() and not append:
+        raise SessionError(f"{folder}: already holds a session ({META}); choose another folder or pass --append")
+    if append and not (folder / META).exists():
+        raise SessionError(f"{folder}: --append needs an existing session, but there is no {META}")
+
+
+class SessionWriter:
+    """Writes a session incrementally (see the module docstring)."""
+
+    def __init__(self, folder: Path, meta: dict, clock, flush_every: float = 0.05, append: bool = False) -> None:
+        self.folder = Path(folder)
+        self.clock = clock
+        self.flush_every = flush_every
+        refuse_existing(self.folder, append)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        if append:
+            old = read_meta(self.folder)
+            if sorted(d["role"] for d in old["devices"]) != sorted(d["role"] for d in meta["devices"]):
+                raise SessionError(f"{self.folder}: --append needs the same roles as the session "
+                                   f"({', '.join(d['role'] for d in old['devices'])})")
+            tail = _tail_problem(self.folder / SAMPLES)
+            if tail:
+                raise SessionError(f"{self.folder / SAMPLES}: {tail}; cannot append after a truncated line")
+            meta = {**old, "runs": old.get("runs", []) + meta["runs"]}
+            self.t0 = self.clock() - _last_time(self.folder / SAMPLES)
+        else:
+            self.t0 = self.clock()
+        atomic_write_text(self.folder / META, json.dumps(meta, indent=2) + "\n")
+        self.samples = self._open(SAMPLES, SAMPLES_HEADER, append)
+        self.events = self._open(EVENTS, EVENTS_HEADER, append)
+        self.last_flush = self.clock()
+        self.count = 0
+
+    def _open(self, name: str, header: str, append: bool) -> TextIO:
+        f = open(self.folder / name, "a" if append else "w", encoding="ascii", newline="\n")
+        if not append:
+            f.write(header + "\n")
+        return f
+
+    def time(self, host_t: float) -> float:
+        return host_t - self.t0
+
+    def sample(self, role: str, host_t: float, counts: tuple[int, int, int]) -> None:
+        x, y, z = counts
+        self.samples.write(f"{role},{host_t - self.t0:.6f},{x},{y},{z}\n")
+        self.count += 1
+        self.maybe_flush()
+
+    def event(self, host_t: float, role: str, event: str, detail: str = "") -> None:
+        detail = detail.replace(",", ";").replace("\n", " ")
+        self.events.write(f"{host_t - self.t0:.6f},{role},{event},{detail}\n")
+        self.maybe_flush()
+
+    def maybe_flush(self) -> None:
+        now = self.clock()
+        if now - self.last_flush >= self.flush_every:
+            self.flush()
+
+    def flush(self) -> None:
+        self.samples.flush()
+        self.events.flush()
+        self.last_flush = self.clock()
+
+    def close(self) -> None:
+        self.flush()
+        self.samples.close()
+        self.events.close()
+
+
+def _tail_problem(path: Path) -> str | None:
+    data = path.read_bytes() if path.exists() else b""
+    if data and not data.endswith(b"\n"):
+        return f"line {data.count(NEWLINE) + 1} is truncated"
+    return None
+
+
+def _last_time(path: Path) -> float:
+    lines = path.read_text(encoding="ascii").splitlines()
+    for line in reversed(lines[1:]):
+        try:
+            return float(line.split(",")[1]) + 1e-3
+        except (IndexError, ValueError):
+            continue
+    return 0.0
+
+
+# --- reading ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DeviceLog:
+    """One device's part of a session: metadata and its samples."""
+
+    role: str
+    path: str
+    serial: str
+    mount: str
+    calibration: Calibration
+    t: np.ndarray
+    counts: np.ndarray  # (N, 3) int
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+@dataclass(frozen=True)
+class Session:
+    """A session read back: metadata, devices (by role, in role order), events, warnings."""
+
+    folder: Path
+    meta: dict
+    devices: dict[str, DeviceLog]
+    events: list[tuple[float, str, str, str]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def side(self) -> str:
+        return self.meta["side"]
+
+    @property
+    def roles(self) -> list[str]:
+        return [r for r in ROLES if r in self.devices]
+
+
+def read_meta(folder: Path) -> dict:
+    folder = Path(folder)
+    path = folder / META
+    if not folder.is_dir():
+        raise SessionError(f"{folder}: no such session folder")
+    if not path.is_file():
+        raise SessionError(f"{folder}: missing metadata {META}; not a session folder")
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SessionError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise SessionError(f"{path}: the metadata must be a JSON object")
+    for key in REQUIRED_META:
+        if key not in meta:
+            raise SessionError(f"{path}: missing key {key!r}")
+    if meta["format"] != FORMAT:
+        raise SessionError(f"{path}: format {meta['format']!r}; this evo reads format {FORMAT}")
+    if meta["side"] not in ("left", "right"):
+        raise SessionError(f"{path}: key 'side' must be 'left' or 'right', got {meta['side']!r}")
+    if not isinstance(meta["devices"], list) or not meta["devices"]:
+        raise SessionError(f"{path}: key 'devices' must list at least one device")
+    roles = []
+    for i, d in enumerate(meta["devices"]):
+        for key in REQUIRED_DEVICE:
+            if not isinstance(d, dict) or key not in d:
+                raise SessionError(f"{path}: devices[{i}]: missing key {key!r}")
+        if d["role"] not in ROLES:
+            raise SessionError(f"{path}: devices[{i}]: unknown role {d['role']!r}")
+        if d["role"] in roles:
+            raise SessionError(f"{path}: devices[{i}]: two devices with role {d['role']!r}")
+        if d["mount"] not in MOUNTS:
+            raise SessionError(f"{path}: devices[{i}] ({d['role']}): unknown mount {d['mount']!r}")
+        roles.append(d["role"])
+        cal = d["calibration"]
+        try:
+            Calibration(tuple(int(v) for v in cal["zero"]), tuple(int(v) for v in cal["one_g"]))
+        except Exception as exc:  # missing keys, wrong types, bad values
+            raise SessionError(f"{path}: devices[{i}] ({d['role']}): bad calibration ({exc})") from None
+    return meta
+
+
+def _parse_samples(path: Path, roles: set[str]) -> tuple[dict[str, list], list[str]]:
+    if not path.is_file():
+        raise SessionError(f"{path}: missing; a session needs its samples file")
+    data = path.read_bytes()
+    warnings = []
+    try:
+        text = data.decode("ascii")
+    except UnicodeDecodeError:
+        raise SessionError(f"{path}: not a text file") from None
+    lines = text.split("\n")
+    truncated = lines[-1] != ""
+    if truncated:
+        warnings.append(f"{path}: line {len(lines)} is truncated (the recording was cut off there); "
+                        f"kept the {len(lines) - 2} complete lines before it")
+    lines = lines[:-1]
+    if not lines or lines[0] != SAMPLES_HEADER:
+        raise SessionError(f"{path}: line 1: header must be {SAMPLES_HEADER!r}")
+    out: dict[str, list] = {r: [] for r in roles}
+    last: dict[str, float] = {}
+    for n, line in enumerate(lines[1:], start=2):
+        parts = line.split(",")
+        if len(parts) != 5:
+            raise SessionError(f"{path}: line {n}: need 5 fields role,t,x,y,z, got {len(parts)}")
+        role = parts[0]
+        if role not in roles:
+            raise SessionError(f"{path}: line {n}: role {role!r} is not a device of this session")
+        try:
+            t = float(parts[1])
+            c = [int(v) for v in parts[2:]]
+        except ValueError:
+            raise SessionError(f"{path}: line {n}: t must be a number and x,y,z integers") from None
+        if not math.isfinite(t):
+            raise SessionError(f"{path}: line {n}: t is not a finite number")
+        bad = [v for v in c if not 0 <= v <= 1023]
+        if bad:
+            raise SessionError(f"{path}: line {n} ({role}): count {bad[0]} outside 0..1023")
+        if role in last and t < last[role]:
+            raise SessionError(f"{path}: line {n} ({role}): time goes back ({last[role]:.6f} then {t:.6f})")
+        last[role] = t
+        out[role].append((t, *c))
+    return out, warnings
+
+
+def _parse_events(path: Path) -> list[tuple[float, str, str, str]]:
+    events = []
+    if not path.is_file():
+        return events
+    for line in path.read_text(encoding="ascii", errors="replace").split("\n")[1:]:
+        parts = line.split(",", 3)
+        if len(parts) == 4:
+            try:
+                events.append((float(parts[0]), parts[1], parts[2], parts[3]))
+            except ValueError:
+                continue
+    return events
+
+
+def read_session(folder: Path | str) -> Session:
+    """Read and validate a session folder (every problem is one :class:`SessionError` line)."""
+    folder = Path(folder)
+    meta = read_meta(folder)
+    roles = {d["role"] for d in meta["devices"]}
+    rows, warnings = _parse_samples(folder / SAMPLES, roles)
+    devices = {}
+    for d in meta["devices"]:
+        r = rows[d["role"]]
+        if not r:
+            raise SessionError(f"{folder / SAMPLES}: device {d['role']} ({d['path']}) has no samples")
+        arr = np.array(r, dtype=float)
+        cal = Calibration(tuple(int(v) for v in d["calibration"]["zero"]), tuple(int(v) for v in d["calibration"]["one_g"]))
+        devices[d["role"]] = DeviceLog(d["role"], d["path"], d["serial"], d["mount"], cal, arr[:, 0],
+                                       arr[:, 1:].astype(np.int64))
+    ordered = {r: devices[r] for r in ROLES if r in devices}
+    return Session(folder, meta, ordered, _parse_events(folder / EVENTS), warnings)
+
+
+__all__ = ["SessionWriter", "Session", "DeviceLog", "read_session", "read_meta", "refuse_existing"]
