@@ -13,7 +13,8 @@ from evo import __version__
 from evo.errors import EvoError
 
 #: Subcommand modules, in the order ``evo --help`` lists them.
-COMMANDS: tuple[str, ...] = ("simulate", "estimate", "evaluate", "evolve", "compare", "export", "quickstart")
+COMMANDS: tuple[str, ...] = ("simulate", "estimate", "evaluate", "evolve", "compare", "export", "quickstart",
+                            "record", "replay", "live")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -131,11 +131,25 @@ class UnitState:
     events: list[str] = field(default_factory=list)
 
 
-def record(conn: Connection, writer: SessionWriter, duration: float | None = None,
+class NullWriter:
+    """A writer that keeps nothing (``evo live`` without ``-o``)."""
+
+    def sample(self, *a) -> None: ...
+    def event(self, *a) -> None: ...
+    def flush(self) -> None: ...
+    def close(self) -> None: ...
+
+
+def record(conn: Connection, writer: SessionWriter | NullWriter, duration: float | None = None,
            progress: Callable[[str], None] | None = None, on_sample: Callable | None = None,
+           on_idle: Callable[[float], None] | None = None,
            poll_sleep: float = 0.001, reopen_every: float = 0.5, silence: float = 1.0,
            progress_every: float = 1.0, stop: Callable[[], bool] | None = None) -> dict[str, UnitState]:
-    """Record until ``duration`` seconds have passed (or ``stop()``, or Ctrl-C)."""
+    """Record until ``duration`` seconds have passed (or ``stop()``, or Ctrl-C).
+
+    ``on_sample(role, sample)`` sees every sample and ``on_idle(now)`` runs once per loop
+    (the live estimator's tick); ``progress`` gets the progress line every second.
+    """
     clock = conn.clock
     start = clock.now()
     state = {u.role: UnitState() for u in conn.units}
@@ -155,7 +169,7 @@ def record(conn: Connection, writer: SessionWriter, duration: float | None = Non
                         st.last_try = now
                         try:
                             u.open()
-                        except DeviceError as exc:
+                        except DeviceError:
                             continue
                         writer.event(clock.now(), u.role, "reopen", f"after {now - st.down_since:.3f} s")
                         st.down_since = None
@@ -188,6 +202,8 @@ def record(conn: Connection, writer: SessionWriter, duration: float | None = Non
                     writer.flush()
                     if progress:
                         progress(f"{u.role}: {exc}; re-opening every {reopen_every:g} s")
+            if on_idle is not None:
+                on_idle(clock.now())
             if progress and clock.now() >= next_progress:
                 next_progress += progress_every
                 progress(progress_line(state, clock.now() - start))

@@ -1,0 +1,78 @@
+"""``evo live``: estimate the arm pose in real time from connected (or virtual) WiiMotes
+(issue 8 item 5; SPEC §7)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from evo.cli.common import add_geometry_args
+from evo.cli.livecommon import add_device_args, load, session_geometry
+from evo.estimator.estimator import Estimator
+from evo.live.axes import parse_mounts
+from evo.live.live import LiveEstimator
+from evo.live.recorder import NullWriter, connect, record, session_meta
+from evo.live.session import SessionWriter, refuse_existing
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "live", help="estimate the arm pose live from three WiiMotes (or virtual ones)",
+        description="Open three WiiMotes (or --virtual ones), build a frame every tick from each unit's latest "
+                    "sample and run the estimator with the given configuration (what evo export writes, "
+                    "unchanged); print the pose (degrees) and, at the end, the 99th-percentile latency from a "
+                    "tick to its estimate. -o also records the session.",
+        epilog="Examples: evo live --config runs/all/best_export.toml --side right\n"
+               "          evo live --config runs/all/best_export.toml --virtual sim:slow --duration 10",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--config", required=True, metavar="TOML", help="estimator configuration (e.g. from evo export)")
+    p.add_argument("--tick", type=float, default=0.03, metavar="S", help="frame interval (default: 0.03)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="seconds to run (default: until Ctrl-C; with --virtual: the scenario's length)")
+    p.add_argument("--print-every", type=float, default=0.5, metavar="S", help="pose line interval (default: 0.5)")
+    p.add_argument("-o", "--output", default=None, metavar="SESSION", help="also record the session here")
+    add_device_args(p, "three virtual WiiMotes playing this scenario: a shipped clip name, a .bvh path, or "
+                       "sim:REGIME[:SEED]")
+    add_geometry_args(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    config, line = load(args.config)
+    if args.output:
+        refuse_existing(Path(args.output), False)
+    mounts = parse_mounts(args.mounts)
+    conn = connect(args.roles.split(","), args.side, mounts, virtual=args.virtual, faults=args.faults,
+                   sim_clock=args.sim_clock, seed=args.virtual_seed)
+    print(line)
+    geometry = session_geometry(args, args.side)
+    live = LiveEstimator(Estimator(config, geometry), {u.role: u.calibration for u in conn.units}, args.side,
+                         mounts, tick=args.tick)
+    writer = SessionWriter(Path(args.output), session_meta(conn, args.side, mounts), conn.clock.now) \
+        if args.output else NullWriter()
+    duration = args.duration
+    if duration is None and conn.spec is not None:
+        duration = float(conn.spec.duration)
+    last_print = [-math.inf]
+
+    def idle(now: float) -> None:
+        pose = live.on_time(now)
+        if pose is not None and now - last_print[0] >= args.print_every:
+            last_print[0] = now
+            print(f"t {live.last_t:8.2f} s  " + " ".join(f"a{i + 1} {np.degrees(a):7.1f}" for i, a in enumerate(pose)),
+                  flush=True)
+
+    record(conn, writer, duration=duration, on_sample=live.on_sample, on_idle=idle,
+           progress=lambda s: print(s, file=sys.stderr, flush=True) if "DOWN" in s or ":" in s.split("|")[0] else None,
+           poll_sleep=0.0005)
+    n = len(live.latencies)
+    late = sum(1 for x in live.latencies if x > args.tick)
+    print(f"{n} estimates; latency from tick to estimate: median {1000 * np.median(live.latencies):.2f} ms, "
+          f"99th percentile {1000 * live.p99():.2f} ms; {late} estimates later than one tick ({args.tick:g} s)"
+          if n else "no estimate: not every unit sent a sample")
+    return 0

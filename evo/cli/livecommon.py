@@ -1,0 +1,47 @@
+"""Options and helpers shared by the live commands (record, replay, live, align; issue 8)."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+from pathlib import Path
+
+from evo.arm.geometry import ArmGeometry
+from evo.cli.common import geometry_from_args, read_config
+from evo.estimator.config import EstimatorConfig
+
+
+def add_device_args(p: argparse.ArgumentParser, virtual_help: str) -> None:
+    g = p.add_argument_group("devices")
+    g.add_argument("--roles", default="upper,fore,hand", metavar="LIST",
+                   help="the role of each WiiMote in the order they are found: upper, fore, hand (default: upper,fore,hand)")
+    g.add_argument("--mounts", default=None, metavar="MAP",
+                   help="how each unit is strapped, e.g. upper=along,hand=reversed (default: along for every role; "
+                        "see docs/live.md)")
+    g.add_argument("--virtual", default=None, metavar="SCENARIO", help=virtual_help)
+    g.add_argument("--faults", default="none", choices=("none", "acceptance"),
+                   help="virtual units only: 'acceptance' gives them different clock offsets, 200 ppm drift on "
+                        "the forearm, 2%% dropped reports, a status report and an unplug (default: none)")
+    g.add_argument("--sim-clock", action="store_true",
+                   help="virtual units only: run on a simulated clock (as fast as the machine goes)")
+    g.add_argument("--virtual-seed", type=int, default=0, help="seed of the virtual units (default: 0)")
+
+
+def config_line(path: str, config: EstimatorConfig) -> str:
+    """Which config is in use: its file and its provenance (what evo export wrote)."""
+    prov = dict(config.provenance)
+    text = ", ".join(f"{k}={v}" for k, v in prov.items()) if prov else "no provenance (a hand-written config)"
+    return f"config {path}: {text}"
+
+
+def load(path: str) -> tuple[EstimatorConfig, str]:
+    cfg = read_config(path)
+    return cfg, config_line(path, cfg)
+
+
+def session_geometry(args: argparse.Namespace, side: str) -> ArmGeometry:
+    return replace(geometry_from_args(args), side=side)
+
+
+def folder(path: str) -> Path:
+    return Path(path)

@@ -1,0 +1,60 @@
+"""``evo replay``: run the estimator over a recorded session (issue 8 item 5; SPEC §7)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import pandas as pd
+
+from evo.arm.geometry import ANGLE_NAMES
+from evo.atomic import atomic_path
+from evo.cli.common import add_geometry_args, check_output
+from evo.cli.livecommon import load, session_geometry
+from evo.estimator.estimator import Estimator
+from evo.live.frames import DEFAULT_TICK, session_frames
+from evo.live.session import read_session
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "replay", help="estimate the arm pose over a recorded session",
+        description="Read a session (evo record), build frames at a fixed tick from each unit's latest sample "
+                    "(through its own calibration and axis map), run the estimator with the given configuration "
+                    "(what evo export writes, unchanged) and write the angles a1..a7 per frame. Gaps (a unit "
+                    "silent for more than two ticks) and a truncated last line are reported.",
+        epilog="Example: evo replay take1 --config runs/all/best_export.toml -o angles.csv",
+    )
+    p.add_argument("session", help="a session folder")
+    p.add_argument("--config", required=True, metavar="TOML", help="estimator configuration (e.g. from evo export)")
+    p.add_argument("-o", "--output", required=True, metavar="FILE", help="angles to write (.csv or .parquet)")
+    p.add_argument("--tick", type=float, default=DEFAULT_TICK, metavar="S", help="frame interval (default: 0.03)")
+    add_geometry_args(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = check_output(args.output, (".csv", ".parquet"))
+    config, line = load(args.config)
+    print(line)
+    session = read_session(args.session)
+    for w in session.warnings:
+        print(f"warning: {w}")
+    frames, gaps = session_frames(session, args.tick)
+    for g in gaps:
+        print(f"gap: {g}")
+    geometry = session_geometry(args, session.side)
+    start = time.perf_counter()
+    est = Estimator(config, geometry).run(frames.t, frames.observed)
+    took = time.perf_counter() - start
+    df = pd.DataFrame(est, columns=list(ANGLE_NAMES))
+    df.insert(0, "t", frames.t)
+    with atomic_path(out) as tmp:
+        if out.suffix == ".csv":
+            df.to_csv(tmp, index=False, float_format="%.17g")
+        else:
+            df.to_parquet(tmp, index=False)
+    span = frames.t[-1] - frames.t[0]
+    print(f"wrote {len(df)} frames ({span:.2f} s of session, {session.side} arm) to {out}; "
+          f"estimator {span / max(took, 1e-9):.0f}x real time")
+    return 0

@@ -1,0 +1,65 @@
+"""Live estimation on connected (or virtual) units (issue 8 item 5; SPEC §7).
+
+:class:`LiveEstimator` keeps each unit's latest sample (in m/s², model frame) and, at each
+tick, runs one :meth:`evo.estimator.Estimator.step` on the three, exactly as
+:func:`evo.live.frames.session_frames` builds a replay's frames (frame time = mean receive
+time of the three samples). It records, per tick, the latency from the tick's deadline to
+the estimate being ready (``time.perf_counter``, the compute and scheduling delay).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from evo.arm.sensor import G
+from evo.live.axes import ROLES, to_model
+from evo.live.driver import Sample
+from evo.live.protocol import Calibration
+
+
+@dataclass
+class LiveEstimator:
+    """Builds frames at ticks from the latest samples and estimates each one."""
+
+    estimator: object
+    calibrations: dict[str, Calibration]
+    side: str
+    mounts: dict[str, str]
+    tick: float = 0.03
+    latest: dict[str, tuple[float, np.ndarray]] = field(default_factory=dict)
+    next_tick: float | None = None
+    last_t: float = -np.inf
+    latencies: list[float] = field(default_factory=list)
+    poses: list[tuple[float, np.ndarray]] = field(default_factory=list)
+
+    def on_sample(self, role: str, s: Sample) -> None:
+        g = self.calibrations[role].to_g(np.asarray(s.counts, dtype=float))
+        self.latest[role] = (s.t, to_model(g * G, self.side, self.mounts[role]))
+
+    def on_time(self, now: float, wall_deadline: float | None = None) -> np.ndarray | None:
+        """Called often; runs the estimator once per elapsed tick (skipping missed ticks)."""
+        if len(self.latest) < len(ROLES):
+            return None
+        if self.next_tick is None:
+            self.next_tick = now + self.tick
+            return None
+        if now < self.next_tick:
+            return None
+        behind = now - self.next_tick
+        start = time.perf_counter()
+        self.next_tick += self.tick * (1 + int(behind // self.tick))
+        t = float(np.mean([self.latest[r][0] for r in ROLES]))
+        if t <= self.last_t:
+            return None  # no new sample since the last frame: nothing to estimate
+        self.last_t = t
+        readings = np.stack([self.latest[r][1] for r in ROLES])
+        pose = self.estimator.step(t, readings)
+        self.latencies.append(behind + (time.perf_counter() - start))
+        self.poses.append((t, pose))
+        return pose
+
+    def p99(self) -> float:
+        return float(np.percentile(self.latencies, 99)) if self.latencies else float("nan")
