@@ -14,7 +14,7 @@ from evo.errors import EvoError
 
 #: Subcommand modules, in the order ``evo --help`` lists them.
 COMMANDS: tuple[str, ...] = ("simulate", "estimate", "evaluate", "evolve", "compare", "export", "quickstart",
-                            "record", "replay", "live")
+                            "record", "replay", "live", "align")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,108 @@
+"""``evo align``: register a session against ground truth and score a config on it (issue 8
+item 6; SPEC §7; thesis "Post-processing")."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import pandas as pd
+
+from evo.atomic import atomic_write_text
+from evo.cli.common import add_geometry_args, check_output
+from evo.cli.livecommon import load, session_geometry
+from evo.estimator.estimator import Estimator
+from evo.fitness.frames import write_frames
+from evo.fitness.metrics import error_sums
+from evo.live.align import align, reading_residual
+from evo.live.frames import DEFAULT_TICK, session_frames
+from evo.live.session import read_session
+from evo.live.truth import truth_of_file
+
+ALIGN_FILE = "align.json"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "align", help="register a session against motion capture and score a config on it",
+        description="Turn the truth (a BVH clip, fitted as evo's mocap set does, or a CSV of t,a1..a7) into "
+                    "expected readings with the simulator's sensor model, find each unit's time shift by "
+                    "cross-correlation, register the first and the last half separately to detect clock drift "
+                    "and correct it, trim to the common span, run the estimator and print the same metrics as "
+                    "evo evaluate. Without TRUTH, print the reading residual instead: how far the readings "
+                    "expected from the estimated pose and motion are from the observed ones, per sensor.",
+        epilog="Examples: evo align take1 clip.bvh --config runs/all/best_export.toml --save\n"
+               "          evo align take1 --config runs/all/best_export.toml",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("session", help="a session folder (evo record)")
+    p.add_argument("truth", nargs="?", default=None,
+                   help="ground truth: a .bvh clip (or a shipped clip's name) or a .csv of t,a1..a7")
+    p.add_argument("--config", required=True, metavar="TOML", help="estimator configuration (e.g. from evo export)")
+    p.add_argument("--arm", choices=("left", "right"), default=None,
+                   help="which arm of the clip the units were on (default: the session's side)")
+    p.add_argument("--tick", type=float, default=DEFAULT_TICK, metavar="S", help="frame interval (default: 0.03)")
+    p.add_argument("--no-drift", action="store_true", help="register one shift per unit, no drift correction")
+    p.add_argument("--save", action="store_true",
+                   help=f"write the registration to SESSION/{ALIGN_FILE} (what --scenarios logs reads)")
+    p.add_argument("-o", "--output", default=None, metavar="FILE",
+                   help="write the aligned frames with the true angles (.parquet or .csv)")
+    add_geometry_args(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = check_output(args.output, (".parquet", ".csv"))
+    config, line = load(args.config)
+    print(line)
+    session = read_session(args.session)
+    for w in session.warnings:
+        print(f"warning: {w}")
+    if args.truth is None:
+        geometry = session_geometry(args, session.side)
+        frames, gaps = session_frames(session, args.tick)
+        for g in gaps:
+            print(f"gap: {g}")
+        est = Estimator(config, geometry).run(frames.t, frames.observed)
+        print(f"no truth: reading residual over {len(frames)} frames ({frames.t[-1] - frames.t[0]:.2f} s)")
+        _print_residual(reading_residual(frames, est, geometry))
+        return 0
+    truth = truth_of_file(args.truth, args.arm or session.side, session_geometry(args, "left"))
+    result = align(session, truth, args.tick, drift=not args.no_drift)
+    for role, u in result.units.items():
+        state = "detected, corrected" if u.drift_detected else "not significant, one shift used"
+        if args.no_drift:
+            state = "not corrected (--no-drift)"
+        print(f"{role}: shift {u.lag_start:+.4f} s (truth = session + shift), drift {u.drift_ppm:+.1f} ppm "
+              f"± {u.drift_se_ppm:.1f} ({state}); lags {u.lag_start:+.4f} s at {u.at_start:.2f} s, "
+              f"{u.lag_end:+.4f} s at {u.at_end:.2f} s")
+    lo, hi = result.span
+    print(f"trimmed to truth {lo:.3f}..{hi:.3f} s: {len(result.frames)} frames at a {args.tick:g} s tick")
+    for g in result.gaps:
+        print(f"gap: {g}")
+    geometry = replace(truth.nominal, side=session.side)  # the truth's arm (a clip's own bone lengths)
+    f = result.frames
+    est = Estimator(config, geometry).run(f.t, f.observed)
+    sums = error_sums(f.angles, est, geometry)
+    with pd.option_context("display.float_format", "{:.4f}".format):
+        print(sums.table().to_string())
+    print(f"positions_mae: {sums.value('positions', 'mae'):.4f} m")
+    _print_residual(reading_residual(f, est, geometry))
+    if out:
+        write_frames(f, out)
+        print(f"wrote {len(f)} aligned frames to {out}")
+    if args.save:
+        reg = {"truth": str(Path(args.truth).resolve()) if Path(args.truth).exists() else args.truth,
+               "arm": args.arm or session.side, "tick": args.tick, "drift": not args.no_drift,
+               "units": {r: {"a": u.a, "b": u.b, "drift_ppm": u.drift_ppm} for r, u in result.units.items()},
+               "span": [lo, hi]}
+        atomic_write_text(Path(args.session) / ALIGN_FILE, json.dumps(reg, indent=2) + "\n")
+        print(f"wrote the registration to {Path(args.session) / ALIGN_FILE}")
+    return 0
+
+
+def _print_residual(res: dict) -> None:
+    print("reading residual |observed − expected| per sensor: " + ", ".join(
+        f"{k} {v['mean_ms2']:.3f} m/s² ({v['mean_g']:.3f} g)" for k, v in res.items()))
