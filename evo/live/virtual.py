@@ -139,6 +139,7 @@ class VirtualWiimote:
         self.writes: list[bytes] = []
         self.leds = 0
         self.emitted = 0
+        self.delivered = 0
         self.dropped = 0
 
     # --- the hid.device interface -----------------------------------------------------
@@ -202,6 +203,8 @@ class VirtualWiimote:
             if not self.queue or self.queue[0][0] > now:
                 return []
         _, report = self.queue.pop(0)
+        if report[0] == p.REPORT_ACCEL:
+            self.delivered += 1
         return list(report[:max_length])
 
     # --- the unit's insides ----------------------------------------------------------
