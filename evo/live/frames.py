@@ -65,6 +65,8 @@ def tick_frames(times: list[np.ndarray], readings: list[np.ndarray], tick: float
     sample_t = np.stack([t[i] for t, i in zip(times, idx)], axis=1)
     ft = sample_t.mean(axis=1)
     keep = np.concatenate([[True], np.diff(ft) > 1e-9])
+    if span is not None:
+        keep &= ft >= span[0]  # inside the span (the truth's): a frame's samples precede its tick
     # a frame's time must exceed every earlier one: the mean never decreases, so diff > 0 suffices
     observed = np.stack([r[i] for r, i in zip(readings, idx)], axis=1)[keep]
     return Frames(t=ft[keep], observed=observed), (lo, hi)
