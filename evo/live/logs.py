@@ -1,0 +1,180 @@
+"""Recorded sessions as scenarios, and the live-like simulator noise (issue 8 items 7, 8;
+SPEC §6 held-out checks, §7).
+
+:class:`LogSpec` is a registered session folder (``evo align ... --save`` wrote its
+``align.json``) as a scenario with the duck type of
+:class:`~evo.fitness.scenario.ScenarioSpec` (``label``, ``group``, ``key()``,
+``simulate() -> Scenario``): its frames are the session's, built at the tick on the truth's
+clock with the saved registration, and its angles the truth's. :func:`log_set` makes a
+folder of such sessions a scenario set ("logs").
+
+:class:`LiveSpec` wraps any simulated spec and gives the estimator what a live session
+would (:func:`live_frames`): each of three units samples the motion at about 100 Hz on its
+own clock (a phase, a rate error of a few tens of ppm, ±1 ms delivery jitter, 1 % dropped
+reports), through its own calibration (zero and 1 g points per axis drawn around the
+nominal ones, :func:`evo.live.virtual.draw_calibration`) to 10-bit counts with Y and Z
+losing bit 0, back to m/s² with that calibration and resampled to the tick by the very
+function the session path uses (:func:`evo.live.frames.tick_frames`). The set
+"train-live" is the training set's motions through this path, so the GA can tune for
+the devices it will meet.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+from evo.arm.geometry import DEFAULT_GEOMETRY, SENSOR_NAMES
+from evo.arm.sensor import G
+from evo.fitness.scenario import Scenario
+from evo.live.axes import to_model
+from evo.live.errors import LiveError
+from evo.live.frames import DEFAULT_TICK, session_frames, tick_frames
+from evo.live.session import read_session
+from evo.live.truth import truth_of_file, truth_of_spec
+from evo.live.virtual import draw_calibration, render_counts
+
+ALIGN_FILE = "align.json"
+
+
+def read_registration(folder: Path) -> dict:
+    path = Path(folder) / ALIGN_FILE
+    if not path.is_file():
+        raise LiveError(f"{folder}: no registration {ALIGN_FILE}; run 'evo align {folder} TRUTH --config FILE --save'")
+    try:
+        reg = json.loads(path.read_text())
+        for key in ("truth", "arm", "tick", "units", "span"):
+            reg[key]
+        maps = {r: (float(u["a"]), float(u["b"])) for r, u in reg["units"].items()}
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise LiveError(f"{path}: not a registration written by evo align ({exc!r})") from None
+    return {**reg, "maps": maps}
+
+
+@dataclass(frozen=True)
+class LogSpec:
+    """A registered session as a scenario.
+
+    Attributes:
+        folder: the session folder (with session.json, samples.csv and align.json).
+        tick: frame interval in seconds (default: the registration's).
+        name: a label for tables.
+    """
+
+    kind: ClassVar[str] = "logs"
+
+    folder: str
+    tick: float | None = None
+    name: str = ""
+
+    @property
+    def label(self) -> str:
+        return self.name or f"log-{Path(self.folder).name}"
+
+    @property
+    def group(self) -> str:
+        return "logs"
+
+    def key(self) -> str:
+        h = hashlib.sha256(repr(replace(self, name="", folder=Path(self.folder).name)).encode())
+        for f in ("session.json", "samples.csv", ALIGN_FILE):
+            p = Path(self.folder) / f
+            h.update(p.read_bytes() if p.exists() else b"")
+        return h.hexdigest()[:16]
+
+    def simulate(self) -> Scenario:
+        session = read_session(self.folder)
+        reg = read_registration(Path(self.folder))
+        truth = truth_of_file(reg["truth"], reg["arm"], DEFAULT_GEOMETRY)
+        tick = float(self.tick or reg["tick"])
+        frames, _ = session_frames(session, tick, reg["maps"], span=tuple(reg["span"]))
+        frames = replace(frames, angles=truth.angles(frames.t))
+        return Scenario(spec=self, frames=frames, geometry=replace(truth.nominal, side=session.side))
+
+
+def log_set(folder: str | Path | None) -> list[LogSpec]:
+    """Every registered session in ``folder`` (sub-folders with session.json and align.json)."""
+    if folder is None:
+        raise LiveError("the logs set needs --logs-dir DIR: a folder of sessions registered with 'evo align --save'")
+    d = Path(folder)
+    if not d.is_dir():
+        raise LiveError(f"{d}: no such folder of sessions")
+    found = sorted(p for p in d.iterdir() if (p / "session.json").is_file() and (p / ALIGN_FILE).is_file())
+    if (d / "session.json").is_file() and (d / ALIGN_FILE).is_file():
+        found = [d]
+    if not found:
+        raise LiveError(f"{d}: no registered session in this folder (each needs session.json and {ALIGN_FILE})")
+    return [LogSpec(folder=str(p), name=f"log-{p.name}") for p in found]
+
+
+# --- live-like simulation ---------------------------------------------------------------
+
+
+def live_frames(spec, tick: float = DEFAULT_TICK, seed: int = 0, rate: float = 100.0, drop: float = 0.01,
+                ppm: float = 50.0, jitter: float = 0.001):
+    """Frames of ``spec``'s motion as a live session gives them (see the module docstring)."""
+    truth = truth_of_spec(spec)
+    side = truth.geometry.side
+    idle = getattr(getattr(spec, "noise", None), "idle_noise", 0.0)
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x11FE]))
+    times, readings = [], []
+    for role in SENSOR_NAMES:
+        cal = draw_calibration(rng)
+        r = rate * (1.0 + rng.uniform(-ppm, ppm) * 1e-6)
+        h = rng.uniform(0.0, 1.0 / rate) + np.arange(int(truth.duration * r) + 1) / r
+        h = h[h <= truth.duration]
+        step = float(np.mean(np.subtract(cal.one_g, cal.zero)))
+        counts = render_counts(truth, role, side, "along", cal, h, idle * step / 32.0, rng)
+        keep = rng.random(len(h)) >= drop
+        received = np.maximum.accumulate(h + np.abs(rng.normal(0.0, jitter, len(h))))
+        times.append(received[keep])
+        readings.append(to_model(cal.to_g(counts[keep]) * G, side, "along"))
+    frames, _ = tick_frames(times, readings, tick)
+    # the estimator is given the times it would see; the truth is taken at the same times
+    return replace(frames, angles=truth.angles(frames.t)), truth
+
+
+@dataclass(frozen=True)
+class LiveSpec:
+    """A simulated spec seen through three virtual units and the tick resampling."""
+
+    kind: ClassVar[str] = "live"
+
+    base: object
+    tick: float = DEFAULT_TICK
+    seed: int = 0
+    name: str = ""
+
+    @property
+    def label(self) -> str:
+        return self.name or f"live-{self.base.label}"
+
+    @property
+    def group(self) -> str:
+        return self.base.group
+
+    @property
+    def geometry(self):
+        return self.base.geometry
+
+    def key(self) -> str:
+        return hashlib.sha256(f"live|{self.tick!r}|{self.seed}|{self.base.key()}".encode()).hexdigest()[:16]
+
+    def simulate(self) -> Scenario:
+        frames, truth = live_frames(self.base, self.tick, self.seed)
+        return Scenario(spec=self, frames=frames, geometry=truth.nominal)
+
+
+def train_live_set(regime: str, count: int, duration: float, dt: float, seed_base: int) -> list[LiveSpec]:
+    """The "train-live" set: ``count`` simulated motions per regime through :func:`live_frames`."""
+    from evo.fitness.scenario import ScenarioSpec
+    from evo.fitness.scenarios import TRAIN_NOISE
+
+    return [LiveSpec(base=ScenarioSpec(seed=seed_base + i, regime=regime, duration=duration, dt=dt,
+                                       noise=TRAIN_NOISE, name=f"train-live-{regime}-{i}"),
+                     tick=dt, seed=seed_base + i, name=f"train-live-{regime}-{i}") for i in range(count)]
