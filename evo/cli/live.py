@@ -51,6 +51,8 @@ def run(args: argparse.Namespace) -> int:
                    sim_clock=args.sim_clock, seed=args.virtual_seed)
     print(line)
     geometry = session_geometry(args, args.side)
+    warm = Estimator(config, geometry)  # load the compiled kernel before the first tick, not during it
+    warm.step(0.0, np.array([[0.0, 0.0, 9.81]] * 3))
     live = LiveEstimator(Estimator(config, geometry), {u.role: u.calibration for u in conn.units}, args.side,
                          mounts, tick=args.tick)
     writer = SessionWriter(Path(args.output), session_meta(conn, args.side, mounts), conn.clock.now) \
@@ -59,12 +61,13 @@ def run(args: argparse.Namespace) -> int:
     if duration is None and conn.spec is not None:
         duration = float(conn.spec.duration)
     last_print = [-math.inf]
+    origin = conn.clock.now()
 
     def idle(now: float) -> None:
         pose = live.on_time(now)
         if pose is not None and now - last_print[0] >= args.print_every:
             last_print[0] = now
-            print(f"t {live.last_t:8.2f} s  " + " ".join(f"a{i + 1} {np.degrees(a):7.1f}" for i, a in enumerate(pose)),
+            print(f"t {live.last_t - origin:8.2f} s  " + " ".join(f"a{i + 1} {np.degrees(a):7.1f}" for i, a in enumerate(pose)),
                   flush=True)
 
     record(conn, writer, duration=duration, on_sample=live.on_sample, on_idle=idle,
