@@ -45,8 +45,8 @@ def injected_lag(unit, t0: float, t: float) -> float:
     return (t + t0 - unit.origin - s.clock_offset) * (1 + s.drift_ppm * 1e-6) - t
 
 
-def session_mae(session, truth, side="right") -> float:
-    al = align(session, truth, TICK)
+def session_mae(session, truth, side="right", al=None) -> float:
+    al = al or align(session, truth, TICK)
     g = replace(truth.nominal, side=side)
     est = Estimator(load_config(CONFIG), g).run(al.frames.t, al.frames.observed)
     return error_sums(al.frames.angles, est, g).value("positions", "mae")
@@ -73,11 +73,17 @@ def recorded(tmp_path_factory):
     return d, units, t0
 
 
-def test_shift_recovered_and_drift_detected(recorded):
+@pytest.fixture(scope="module")
+def aligned(recorded):
+    truth = truth_of_file(CLIP, "right", DEFAULT_GEOMETRY)
+    session = read_session(recorded[0])
+    return session, truth, align(session, truth, TICK)
+
+
+def test_shift_recovered_and_drift_detected(recorded, aligned):
     d, units, t0 = recorded
-    s = read_session(d)
+    s, _, al = aligned
     assert any(e[2] == "status" for e in s.events) and any(e[2] == "reopen" for e in s.events)
-    al = align(s, truth_of_file(CLIP, "right", DEFAULT_GEOMETRY), TICK)
     for role, u in al.units.items():
         for at, lag in ((u.at_start, u.lag_start), (u.at_end, u.lag_end)):
             assert abs(lag - injected_lag(units[role], t0, at)) < TICK  # the acceptance: within one tick
@@ -94,10 +100,9 @@ def test_shift_recovered_and_drift_detected(recorded):
     assert al.frames.t[0] >= 0 and al.frames.t[-1] <= 15.0 and len(al.frames) > 450
 
 
-def test_metrics_within_ten_percent_of_the_mocap_set(recorded):
-    d, _, _ = recorded
-    s = read_session(d)
-    live = session_mae(s, truth_of_file(CLIP, "right", DEFAULT_GEOMETRY))
+def test_metrics_within_ten_percent_of_the_mocap_set(aligned):
+    s, truth, al = aligned
+    live = session_mae(s, truth, al=al)
     # six noise draws (seeds 0-5): one draw moves this clip's score by up to ±15 % (0.25-0.34 m), so one
     # draw (the mocap set's own seed gives 0.273) is no yardstick; the report states both numbers
     sim = mocap_mae(range(6))
@@ -111,15 +116,11 @@ def test_align_cli_and_reading_residual(recorded, capsys, tmp_path):
     text = capsys.readouterr().out
     assert "provenance" not in text and "run=all" in text  # which config: its provenance
     assert "fore: shift" in text and "(detected, corrected)" in text and "positions_mae" in text
-    assert out.exists()
-    assert main(["align", str(d), "--config", str(CONFIG), "--side", "right"]) == 0
-    assert "reading residual" in capsys.readouterr().out
+    assert "reading residual" in text and out.exists()
 
 
-def test_residual_is_small_for_the_true_pose(recorded):
-    d, _, _ = recorded
-    truth = truth_of_file(CLIP, "right", DEFAULT_GEOMETRY)
-    al = align(read_session(d), truth, TICK)
+def test_residual_is_small_for_the_true_pose(aligned):
+    _, truth, al = aligned
     g = replace(truth.nominal, side="right")
     true_res = reading_residual(al.frames, al.frames.angles, g)
     zeros_res = reading_residual(al.frames, np.zeros_like(al.frames.angles), g)

@@ -111,3 +111,6 @@ def test_replay_command(logs_dir, tmp_path, capsys):
     assert "run=all" in text and "gap: hand" in text  # the unplug is a reported gap
     df = pd.read_csv(out)
     assert list(df.columns) == ["t", "a1", "a2", "a3", "a4", "a5", "a6", "a7"] and len(df) > 200
+    assert main(["align", str(logs_dir / "take1"), "--config", CONFIG]) == 0  # no truth: the reading residual
+    text = capsys.readouterr().out
+    assert "no truth: reading residual" in text and "hand" in text.split("reading residual")[-1]

@@ -92,13 +92,13 @@ def coarse_lag(t: np.ndarray, obs: np.ndarray, truth: Truth, side: str, role: st
 
 
 def refine_lag(t: np.ndarray, obs: np.ndarray, truth: Truth, side: str, role: str, guess: float,
-               width: float = 0.06, step: float = 0.001) -> float:
+               width: float = 0.03, step: float = 0.001) -> float:
     """Least-squares lag near ``guess`` from the samples (t, obs), exact expected readings."""
     return refine_lag_se(t, obs, truth, side, role, guess, width, step)[0]
 
 
 def refine_lag_se(t: np.ndarray, obs: np.ndarray, truth: Truth, side: str, role: str, guess: float,
-                  width: float = 0.06, step: float = 0.001) -> tuple[float, float]:
+                  width: float = 0.03, step: float = 0.001) -> tuple[float, float]:
     """The lag and its standard error (from the cost's curvature: var = 2σ² / cost'')."""
     lags = guess + np.arange(-width, width + step / 2, step)
     s = (t[None, :] + lags[:, None]).ravel()
@@ -124,7 +124,7 @@ def register_unit(t: np.ndarray, obs: np.ndarray, truth: Truth, side: str, role:
             raise LiveError(f"the truth ({truth.label}, 0..{truth.duration:.2f} s) does not overlap the {role} unit's "
                             f"samples ({t[0]:.2f}..{t[-1]:.2f} s of the session) by {MIN_OVERLAP:g} s at any shift")
         ti, oi = t[inside], obs[inside]
-        lag = refine_lag(ti, oi, truth, side, role, lag, width=0.03)
+        lag = refine_lag(ti, oi, truth, side, role, lag, width=0.02, step=0.002)
     lo, hi = ti[0], ti[-1]
     n = max(int(part * len(ti)), 10)
     first, last = slice(0, n), slice(len(ti) - n, len(ti))
