@@ -104,5 +104,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print_residual(res: dict) -> None:
-    print("reading residual |observed − expected| per sensor: " + ", ".join(
+    print("reading residual |observed − expected| per sensor, with the estimated motion's accelerations: " + ", ".join(
         f"{k} {v['mean_ms2']:.3f} m/s² ({v['mean_g']:.3f} g)" for k, v in res.items()))
+    print("  with the estimated pose's gravity alone: " + ", ".join(
+        f"{k} {v['static_mean_g'] * 9.81:.3f} m/s² ({v['static_mean_g']:.3f} g)" for k, v in res.items()))

@@ -168,8 +168,12 @@ def reading_residual(frames: Frames, est: np.ndarray, geometry: ArmGeometry) -> 
     da, dda = motion_derivatives(frames.t, est)
     expected = sensor_readings(est, da, dda, geometry)
     err = np.linalg.norm(frames.observed - expected, axis=2)  # (N, 3 sensors)
+    # the same with the pose's gravity alone: an estimate that jitters from frame to frame has
+    # huge differenced accelerations, and this part says how much of the residual that is
+    still = sensor_readings(est, np.zeros_like(est), np.zeros_like(est), geometry)
+    err0 = np.linalg.norm(frames.observed - still, axis=2)
     out = {}
     for i, name in enumerate(SENSOR_NAMES):
         out[name] = {"mean_ms2": float(err[:, i].mean()), "mean_g": float(err[:, i].mean() / G),
-                     "p95_ms2": float(np.percentile(err[:, i], 95))}
+                     "p95_ms2": float(np.percentile(err[:, i], 95)), "static_mean_g": float(err0[:, i].mean() / G)}
     return out
