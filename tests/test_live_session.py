@@ -19,7 +19,6 @@ from evo.live.axes import parse_mounts
 from evo.live.errors import SessionError
 from evo.live.recorder import connect, record, session_meta
 from evo.live.session import SessionWriter, read_session
-from evo.live.virtual import VirtualSettings
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -132,6 +131,14 @@ def test_cli_append_continues_the_session(tmp_path, capsys):
     s = read_session(d)
     assert sum(len(x) for x in s.devices.values()) > 1.8 * n1
     assert len(s.meta["runs"]) == 2
+
+
+def test_no_device_found(tmp_path, capsys):
+    # the real hidapi on this machine: no WiiMote is attached
+    assert main(["record", "-o", str(tmp_path / "real"), "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "found 0 WiiMote(s), need 3: looked for HID vendor 0x057e, products 0x0306 and 0x0330" in err
+    assert "/dev/hidraw" in err and not (tmp_path / "real").exists()
 
 
 def test_cli_bad_inputs_exit_2(tmp_path, capsys):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
-from pathlib import Path
 
 from evo.arm.geometry import ArmGeometry
 from evo.cli.common import geometry_from_args, read_config
@@ -42,6 +41,3 @@ def load(path: str) -> tuple[EstimatorConfig, str]:
 def session_geometry(args: argparse.Namespace, side: str) -> ArmGeometry:
     return replace(geometry_from_args(args), side=side)
 
-
-def folder(path: str) -> Path:
-    return Path(path)

@@ -125,7 +125,6 @@ def register_unit(t: np.ndarray, obs: np.ndarray, truth: Truth, side: str, role:
                             f"samples ({t[0]:.2f}..{t[-1]:.2f} s of the session) by {MIN_OVERLAP:g} s at any shift")
         ti, oi = t[inside], obs[inside]
         lag = refine_lag(ti, oi, truth, side, role, lag, width=0.02, step=0.002)
-    lo, hi = ti[0], ti[-1]
     n = max(int(part * len(ti)), 10)
     first, last = slice(0, n), slice(len(ti) - n, len(ti))
     l1, se1 = refine_lag_se(ti[first], oi[first], truth, side, role, lag)

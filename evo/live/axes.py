@@ -11,8 +11,8 @@ pointing up reads +1 g.
 **Model sensor frames** (:mod:`evo.arm.kinematics`): upper arm and forearm: y along the
 bone away from the shoulder, z out of the skin on the mount side (the mounts sit at
 z = +4 cm), x completing a right-handed frame. Hand: y along the held object (the
-remote's pointing direction), z up out of the back of the hand, x towards the wrist... by
-the same right-handed rule.
+remote's pointing direction), z up out of the back of the hand, x (right-handed) back
+towards the wrist.
 
 **Mounts** (how a unit is strapped; docs/live.md shows each):
 

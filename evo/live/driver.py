@@ -174,9 +174,13 @@ class Wiimote:
         if r[0] == p.REPORT_STATUS:
             self.last_kind = "status"
             self.status_reports += 1
-            self._write(p.SET_REPORTING_31)
-            self.rearms += 1
+            self.rearm()
         return None
+
+    def rearm(self) -> None:
+        """Send the reporting mode again (after a status report, or a silence)."""
+        self._write(p.SET_REPORTING_31)
+        self.rearms += 1
 
     def close(self) -> None:
         try:

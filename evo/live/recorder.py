@@ -11,12 +11,10 @@ mode re-sent once (a lost status report leaves it mute) and the silence is logge
 from __future__ import annotations
 
 import datetime as _dt
-import time
 from dataclasses import asdict, dataclass, field
 from typing import Callable, Sequence
 
 from evo import __version__
-from evo.live import protocol as p
 from evo.live.axes import ROLES
 from evo.live.driver import Wiimote, check_roles, require_wiimotes
 from evo.live.errors import DeviceError, LiveError
@@ -193,9 +191,10 @@ def record(conn: Connection, writer: SessionWriter | NullWriter, duration: float
                     last = st.last_t if st.last_t is not None else start
                     if clock.now() - last > silence and not st.silent_logged:
                         st.silent_logged = True
-                        u._write(p.SET_REPORTING_31)
+                        u.rearm()
                         writer.event(clock.now(), u.role, "silent", f"no report for {silence:g} s; re-sent the reporting mode")
                 except DeviceError as exc:
+                    u.close()  # a stale handle; the unit is opened afresh when it is back
                     st.down_since = clock.now()
                     st.last_try = st.down_since
                     writer.event(st.down_since, u.role, "unplug", str(exc))
@@ -228,4 +227,4 @@ def progress_line(state: dict[str, UnitState], elapsed: float) -> str:
     return f"{elapsed:7.1f} s | " + " | ".join(parts)
 
 
-__all__ = ["connect", "record", "session_meta", "parse_virtual", "Connection", "progress_line", "time"]
+__all__ = ["connect", "record", "session_meta", "parse_virtual", "Connection", "progress_line", "NullWriter"]

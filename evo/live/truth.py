@@ -11,7 +11,6 @@ smoothing splines, exactly as ``MocapSpec.simulate`` uses them), or a CSV of ``t
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
@@ -130,9 +129,3 @@ def truth_of_file(path: str, arm: str, geometry: ArmGeometry) -> Truth:
         return truth_of_csv(Path(path), geometry)
     return truth_of_spec(MocapSpec(clip=str(path), arm=arm))
 
-
-def finite_span(t: np.ndarray) -> float:
-    return float(t[-1] - t[0]) if len(t) else 0.0
-
-
-__all__ = ["Truth", "truth_of_spec", "truth_of_csv", "truth_of_file", "math"]
