@@ -18,7 +18,9 @@ stops until the mode is re-sent, as on the device), and an unplug at ``unplug_at
 call fails until the unit is opened again after ``replug_after`` seconds; None: gone).
 
 Clocks: :class:`RealClock` sleeps; :class:`SimClock` only advances a number, so tests and
-benches run a minute of streaming in milliseconds.
+benches run a minute of streaming in a second.
+
+(A little over 300 lines: one device, its hid.device interface and its insides, kept together.)
 """
 
 from __future__ import annotations
