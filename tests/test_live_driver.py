@@ -81,6 +81,30 @@ def test_both_calibration_blocks_bad():
         opened(dev)
 
 
+def test_a_calibration_read_that_fails():
+    dev = unit(read_error=8)
+    with pytest.raises(DeviceError, match=r"fore WiiMote at virtual:fore: calibration read at 0x0016 failed \(error 8\)"):
+        opened(dev)
+
+
+def test_recorder_rearms_a_unit_that_went_quiet(tmp_path):
+    from evo.live.recorder import Connection, record
+    from evo.live.session import SessionWriter, read_session
+
+    clock = SimClock()
+    devs = [unit(r, clock=clock, mute_at=1.0 if r == "fore" else None) for r in ("upper", "fore", "hand")]
+    units = [opened(d, d.role) for d in devs]
+    meta = {"format": 1, "side": "left", "start_time": "x", "host_clock": "sim", "devices": [
+        {"role": w.role, "path": w.path.decode(), "serial": "", "mount": "along",
+         "calibration": {"zero": list(w.calibration.zero), "one_g": list(w.calibration.one_g)}} for w in units]}
+    record(Connection(units, clock), SessionWriter(tmp_path / "s", meta, clock.now), duration=3.0)
+    s = read_session(tmp_path / "s")
+    assert [e[2] for e in s.events if e[1] == "fore"][0] == "silent"
+    t = s.devices["fore"].t
+    assert np.max(np.diff(t)) > 0.9  # the silence is in the log...
+    assert np.sum(t > t[np.argmax(np.diff(t)) + 1] - 1e-9) > 80  # ...and the unit streams again after the re-arm
+
+
 def test_a_unit_that_does_not_answer():
     dev = unit(silent=True)
     with pytest.raises(DeviceError, match="no answer to the calibration read at 0x0016.*stopped answering"):

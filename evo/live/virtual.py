@@ -14,8 +14,10 @@ Imperfections, all from one seed: ``clock_offset`` (the scenario's time 0 is tha
 seconds after the unit starts streaming), ``drift_ppm`` (the unit's motion runs that much
 fast against the host clock: truth time = (host − offset)(1 + drift)), delivery latency
 with jitter, dropped reports, one unsolicited status report at ``status_at`` (streaming
-stops until the mode is re-sent, as on the device), and an unplug at ``unplug_at`` (every
-call fails until the unit is opened again after ``replug_after`` seconds; None: gone).
+stops until the mode is re-sent, as on the device), a silent stop at ``mute_at`` (as if
+that status report were lost), an unplug at ``unplug_at`` (every call fails until the
+unit is opened again after ``replug_after`` seconds; None: gone), calibration reads
+answered with an error nibble (``read_error``) or not at all (``silent``).
 
 Clocks: :class:`RealClock` sleeps; :class:`SimClock` only advances a number, so tests and
 benches run a minute of streaming in a second.
@@ -77,6 +79,8 @@ class VirtualSettings:
     replug_after: float | None = None
     bad_blocks: tuple[int, ...] = ()
     silent: bool = False
+    read_error: int = 0
+    mute_at: float | None = None
     seed: int = 0
 
 
@@ -137,6 +141,7 @@ class VirtualWiimote:
         self.next_k = 0
         self.queue: list[tuple[float, bytes]] = []
         self.status_sent = False
+        self.muted = False
         self.unplugged = False
         self.writes: list[bytes] = []
         self.leds = 0
@@ -186,7 +191,8 @@ class VirtualWiimote:
         elif b[:1] == b"\x17" and len(b) >= 7 and not self.settings.silent:
             address = (b[2] << 16) | (b[3] << 8) | b[4]
             size = (b[5] << 8) | b[6]
-            self._push(now + self.settings.latency, p.read_reply(address & 0xFFFF, self._memory(address, size)))
+            data = b"" if self.settings.read_error else self._memory(address, size)
+            self._push(now + self.settings.latency, p.read_reply(address & 0xFFFF, data, self.settings.read_error))
         return len(b)
 
     def read(self, max_length: int, timeout_ms: int = 0) -> list[int]:
@@ -256,6 +262,10 @@ class VirtualWiimote:
             self.status_sent = True
             self._push(self.origin + s.status_at + s.latency, p.status_report(leds=self.leds))
             self.streaming = False  # the device stops streaming until the mode is re-sent
+        if s.mute_at is not None and not self.muted and now >= self.origin + s.mute_at:
+            self._emit_until(self.origin + s.mute_at)
+            self.muted = True
+            self.streaming = False  # a lost status report: it stops streaming with no word
         self._emit_until(now)
 
     def _emit_until(self, host_t: float) -> None:
