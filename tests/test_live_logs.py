@@ -33,9 +33,9 @@ def logs_dir(tmp_path_factory):
 
 def test_align_save_then_logs_set(logs_dir, capsys, tmp_path):
     take = logs_dir / "take1"
-    # the truth of the virtual take (sim:medium:4 plays a 30 s scenario): its angles as a CSV, as a mocap
+    # the truth of the virtual take (sim:medium:4 plays an 8 s scenario): its angles as a CSV, as a mocap
     # export would give them
-    sc = ScenarioSpec(seed=4, regime="medium", duration=30.0, dt=0.01).simulate()
+    sc = ScenarioSpec(seed=4, regime="medium", duration=8.0, dt=0.01).simulate()
     truth = tmp_path / "truth.csv"
     pd.DataFrame({"t": sc.frames.t, **{f"a{i + 1}": sc.frames.angles[:, i] for i in range(7)}}).to_csv(truth, index=False)
     with pytest.raises(LiveError, match="no registration align.json"):

@@ -122,6 +122,14 @@ def test_cli_refuses_an_existing_session_and_changes_nothing(session_dir, capsys
     assert {f.name: f.read_bytes() for f in d.iterdir()} == before
 
 
+def test_same_seed_same_bits(tmp_path):
+    args = ["record", "--virtual", "sim:fast:2", "--sim-clock", "--duration", "2", "--faults", "acceptance", "--quiet"]
+    assert main(args + ["-o", str(tmp_path / "a")]) == 0 and main(args + ["-o", str(tmp_path / "b")]) == 0
+    assert (tmp_path / "a" / "samples.csv").read_bytes() == (tmp_path / "b" / "samples.csv").read_bytes()
+    assert main(args[:-1] + ["--virtual-seed", "1", "-o", str(tmp_path / "c")]) == 0
+    assert (tmp_path / "a" / "samples.csv").read_bytes() != (tmp_path / "c" / "samples.csv").read_bytes()
+
+
 def test_cli_append_continues_the_session(tmp_path, capsys):
     d = tmp_path / "a"
     args = ["record", "-o", str(d), "--virtual", "sim:slow", "--sim-clock", "--duration", "1", "--quiet"]

@@ -48,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
         refuse_existing(Path(args.output), False)
     mounts = parse_mounts(args.mounts)
     conn = connect(args.roles.split(","), args.side, mounts, virtual=args.virtual, faults=args.faults,
-                   sim_clock=args.sim_clock, seed=args.virtual_seed)
+                   sim_clock=args.sim_clock, seed=args.virtual_seed,
+                   duration=args.duration)
     print(line)
     geometry = session_geometry(args, args.side)
     warm = Estimator(config, geometry)  # load the compiled kernel before the first tick, not during it

@@ -17,7 +17,8 @@ def add_device_args(p: argparse.ArgumentParser, virtual_help: str) -> None:
     g.add_argument("--mounts", default=None, metavar="MAP",
                    help="how each unit is strapped, e.g. upper=along,hand=reversed (default: along for every role; "
                         "see docs/live.md)")
-    g.add_argument("--virtual", default=None, metavar="SCENARIO", help=virtual_help)
+    g.add_argument("--virtual", default=None, metavar="SCENARIO",
+                   help=virtual_help + " (sim: scenarios last --duration seconds, default 30)")
     g.add_argument("--faults", default="none", choices=("none", "acceptance"),
                    help="virtual units only: 'acceptance' gives them different clock offsets, 200 ppm drift on "
                         "the forearm, 2%% dropped reports, a status report and an unplug (default: none)")

@@ -40,7 +40,8 @@ def run(args: argparse.Namespace) -> int:
     refuse_existing(out, args.append)  # before any device is touched: a refused command changes nothing
     mounts = parse_mounts(args.mounts)
     conn = connect(args.roles.split(","), args.side, mounts, virtual=args.virtual, faults=args.faults,
-                   sim_clock=args.sim_clock, seed=args.virtual_seed)
+                   sim_clock=args.sim_clock, seed=args.virtual_seed,
+                   duration=args.duration)
     duration = args.duration
     if duration is None and conn.spec is not None:
         offsets = max(u.device.settings.clock_offset for u in conn.units)
