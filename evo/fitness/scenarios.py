@@ -31,7 +31,10 @@ SWEEP_TIMES: tuple[float, ...] = (0.25, 0.375, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0)
 #: nominal arm): for configurations that must survive misplaced mounts and unit offsets.
 TRAIN_NOISY_NOISE = HELDOUT_NOISE
 
-SETS: tuple[str, ...] = ("train", "train-noisy", "heldout", "sweep", "mocap")
+SETS: tuple[str, ...] = ("train", "train-noisy", "heldout", "sweep", "mocap", "train-live", "logs")
+#: "train-live": training seeds (700 above each regime's) seen through three virtual units
+#: at 100 Hz and the tick resampling (:mod:`evo.live.logs`); "logs": the registered
+#: sessions in ``folder`` (regime, count and duration do not apply).
 
 
 def _regime_index(regime: str) -> int:
@@ -51,7 +54,8 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
         count: scenarios per regime (train, train-noisy), or per variant (held-out), or per T (sweep).
         duration: seconds per scenario.
         dt: frame interval.
-        folder: mocap only: the folder of .bvh clips (default: the shipped clips).
+        folder: mocap: the folder of .bvh clips (default: the shipped clips); logs: the folder
+            of registered sessions (required).
     """
     if name == "mocap":
         from evo.mocap.scenario import MocapSpec, shipped_clips  # lazy: evo.mocap imports this package
@@ -59,8 +63,16 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
         return [MocapSpec(clip=str(path), arm=arm, dt=dt, seed=MOCAP_SEED + 2 * i + j, noise=TRAIN_NOISE,
                           name=f"mocap-{path.stem}-{arm}")
                 for i, path in enumerate(shipped_clips(folder)) for j, arm in enumerate(("left", "right"))]
+    if name == "logs":
+        from evo.live.logs import log_set  # lazy: evo.live imports this package
+
+        return log_set(folder)
     if count < 1:
         raise ScenarioError(f"count must be at least 1, got {count}")
+    if name == "train-live":
+        from evo.live.logs import train_live_set
+
+        return train_live_set(regime, count, duration, dt, TRAIN_SEED + 1000 * _regime_index(regime) + 700)
     if name == "train":
         base = TRAIN_SEED + 1000 * _regime_index(regime)
         return [ScenarioSpec(seed=base + i, regime=regime, duration=duration, dt=dt, noise=TRAIN_NOISE,
