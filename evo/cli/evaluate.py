@@ -40,6 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, default=60.0, metavar="S", help="seconds per scenario (default: 60)")
     p.add_argument("--mocap-dir", default=None, metavar="DIR",
                    help="mocap set only: the folder of .bvh clips (default: the clips shipped in evo/data/mocap)")
+    p.add_argument("--logs-dir", default=None, metavar="DIR",
+                   help="logs set only: a folder of sessions registered with 'evo align --save' (docs/live.md)")
     p.add_argument("--objective", default="positions_mae", help="the score line's objective (default: positions_mae)")
     p.add_argument("-o", "--output", metavar="FILE", help="also write the long table (.csv, .parquet or .md)")
     p.set_defaults(run=run)
@@ -72,10 +74,10 @@ def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str
 
 
 def evaluate_mocap(estimators: dict[str, object], folder: str | None,
-                   objective: Objective) -> tuple[pd.DataFrame, dict[str, FitnessResult], list]:
-    """Score each estimator on every clip and arm of the mocap set: one row per clip (and
-    "pooled") per estimator and quantity."""
-    scenarios = [spec.simulate() for spec in scenario_set("mocap", folder=folder)]
+                   objective: Objective, set_name: str = "mocap") -> tuple[pd.DataFrame, dict[str, FitnessResult], list]:
+    """Score each estimator on every clip and arm of the mocap set (or every session of the
+    logs set): one row per clip (and "pooled") per estimator and quantity."""
+    scenarios = [spec.simulate() for spec in scenario_set(set_name, folder=folder)]
     rows, results = [], {}
     for name, est in estimators.items():
         estimates = [estimate_baseline(est, sc.frames.t, sc.frames.observed, sc.geometry) if isinstance(est, str)
@@ -85,7 +87,7 @@ def evaluate_mocap(estimators: dict[str, object], folder: str | None,
         total = sum((s for _, s in per), start=ErrorSums(np.zeros(len(QUANTITIES)), np.zeros(len(QUANTITIES)), 0))
         for label, sums in [*per, ("pooled", total)]:
             for q in QUANTITIES:
-                rows.append({"set": "mocap", "regime": label, "estimator": name, "quantity": q,
+                rows.append({"set": set_name, "regime": label, "estimator": name, "quantity": q,
                              "mae": sums.value(q, "mae"), "mse": sums.value(q, "mse"), "unit": UNITS[q]})
     return pd.DataFrame(rows), results, scenarios
 
@@ -99,17 +101,19 @@ def _print_part(table: pd.DataFrame, key: str, estimators: dict[str, object]) ->
 
 
 def run_mocap(args: argparse.Namespace, estimators: dict[str, object], objective: Objective, out) -> int:
-    table, results, scenarios = evaluate_mocap(estimators, args.mocap_dir, objective)
+    set_name = args.scenarios
+    folder = args.logs_dir if set_name == "logs" else args.mocap_dir
+    table, results, scenarios = evaluate_mocap(estimators, folder, objective, set_name)
     with pd.option_context("display.float_format", "{:.4f}".format, "display.width", 200,
                            "display.max_columns", 100):
         for sc in scenarios:
             label = sc.spec.label
-            print(f"\n== mocap / {label}: {len(sc)} frames, {sc.frames.t[-1]:.2f} s ==")
+            print(f"\n== {set_name} / {label}: {len(sc)} frames, {sc.frames.t[-1]:.2f} s ==")
             _print_part(table, label, estimators)
             scores = ", ".join(f"{e} {results[e].scenarios[label]:.4f}" for e in estimators)
             print(f"{objective.name}: {scores}")
         frames = sum(len(sc) for sc in scenarios)
-        print(f"\n== mocap / pooled: {len(scenarios)} clip arms, {frames} frames ==")
+        print(f"\n== {set_name} / pooled: {len(scenarios)} {'sessions' if set_name == 'logs' else 'clip arms'}, {frames} frames ==")
         _print_part(table, "pooled", estimators)
         print(f"{objective.name}: " + ", ".join(f"{e} {results[e].score:.4f}" for e in estimators))
     if out:
@@ -124,6 +128,8 @@ def run(args: argparse.Namespace) -> int:
         raise ScenarioError(f"unknown scenario set {args.scenarios!r}; known: {', '.join(SETS)}")
     if args.mocap_dir is not None and args.scenarios != "mocap":
         raise ScenarioError("--mocap-dir applies only to --scenarios mocap")
+    if args.logs_dir is not None and args.scenarios != "logs":
+        raise ScenarioError("--logs-dir applies only to --scenarios logs")
     regimes = _regimes(args.regimes)
     objective = Objective.parse(args.objective)
     estimators: dict[str, object] = {}
@@ -137,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
         estimators[b] = b
     if not estimators:
         raise ScenarioError("nothing to evaluate: give --config and/or --baseline")
-    if args.scenarios == "mocap":
+    if args.scenarios in ("mocap", "logs"):
         return run_mocap(args, estimators, objective, out)
     table, results = evaluate_all(estimators, args.scenarios, regimes, args.count, args.duration, objective)
     with pd.option_context("display.float_format", "{:.4f}".format, "display.width", 200,
