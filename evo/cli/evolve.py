@@ -48,7 +48,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--objective", help="QUANTITY_STATISTIC to minimise (default: positions_mae)")
     p.add_argument("--aggregate", help=f"how regimes combine with --regime all: {', '.join(AGGREGATES)} (default: mean)")
     p.add_argument("--scenarios", dest="scenario_set",
-                   help="training scenario set: train, train-noisy (held-out noise model), sweep or mocap (default: train)")
+                   help="training scenario set: train, train-noisy (held-out noise model), sweep, mocap, train-live "
+                        "(simulated live units: 100 Hz, 10-bit, tick resampling) or logs (with --logs-dir) "
+                        "(default: train)")
+    p.add_argument("--logs-dir", help="logs set only: a folder of sessions registered with 'evo align --save'")
     p.add_argument("--scenarios-count", type=int, help="scenarios per regime (default: 3)")
     p.add_argument("--scenario-duration", type=float, metavar="S", help="seconds per scenario (default: 60)")
     p.add_argument("--space", metavar="FILE", help="a search-space TOML file (default: the built-in space)")
@@ -71,7 +74,7 @@ def _new_settings(args: argparse.Namespace) -> RunSettings:
     given = {k: getattr(args, k) for k in ("regime", "population", "seed", "objective", "aggregate",
                                            "scenarios_count", "scenario_duration", "scenario_set", "strategy",
                                            "elite", "tournament", "generations", "time_budget", "stagnation",
-                                           "n_jobs", "backend", "scheduler")
+                                           "n_jobs", "backend", "scheduler", "logs_dir")
              if getattr(args, k) is not None}
     if args.no_handset_seeds:
         given["seed_handset"] = False

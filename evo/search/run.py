@@ -66,7 +66,7 @@ RUN_FORMAT = 1
 RUN_REGIMES: tuple[str, ...] = ("fast", "medium", "slow", "all")
 ALL_REGIMES: tuple[str, ...] = ("fast", "medium", "slow")
 STRATEGIES: dict[str, type[Strategy]] = {"ga": GeneticAlgorithm, "random": RandomSearch}
-TRAINABLE_SETS: tuple[str, ...] = ("train", "train-noisy", "sweep", "mocap")
+TRAINABLE_SETS: tuple[str, ...] = ("train", "train-noisy", "sweep", "mocap", "train-live", "logs")
 CHECKPOINT_MAGIC = b"EVOCKPT1"
 HISTORY_COLUMNS: tuple[str, ...] = ("generation", "evaluations", "best", "mean", "median", "worst",
                                     "elapsed_s", "best_so_far")
@@ -106,6 +106,7 @@ class RunSettings:
     backend: str = "loky"
     scheduler: str = ""
     space: SearchSpace = field(default=DEFAULT_SPACE)
+    logs_dir: str = ""
 
     def __post_init__(self) -> None:
         if not _NAME.match(self.name):
@@ -171,8 +172,8 @@ def training_specs(settings: RunSettings) -> list[ScenarioSpec]:
     specs: list[ScenarioSpec] = []
     for regime in settings.regimes:
         specs += scenario_set(settings.scenario_set, regime, count=settings.scenarios_count,
-                              duration=settings.scenario_duration, dt=settings.dt)
-        if settings.scenario_set in ("sweep", "mocap"):
+                              duration=settings.scenario_duration, dt=settings.dt, folder=settings.logs_dir or None)
+        if settings.scenario_set in ("sweep", "mocap", "logs"):
             break  # these sets ignore the regime
     return specs
 
