@@ -52,6 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--handset", default="runs/handset", metavar="DIR",
                    help="folder of hand-set configurations, all included (default: runs/handset; "
                         "evo.handset's when the folder has none)")
+    p.add_argument("--logs-dir", default=None, metavar="DIR",
+                   help="the folder of registered sessions for the 'logs' set (evo align --save; docs/live.md)")
     p.add_argument("--n-jobs", type=int, default=2, metavar="N", help="parallel workers (default: 2)")
     p.add_argument("-o", "--output", default="runs/compare", metavar="OUTDIR",
                    help="output folder (default: runs/compare)")
@@ -77,7 +79,7 @@ def settings_from_args(args: argparse.Namespace) -> CompareSettings:
     return CompareSettings(sets=_names(args.scenarios, "scenarios"), regimes=_names(args.regimes, "regimes"),
                            count=args.count, duration=args.duration, dt=args.dt, objective=args.objective,
                            aggregate=args.aggregate, sweep=not args.no_sweep, sweep_count=args.sweep_count,
-                           distribution=distribution, n_jobs=args.n_jobs)
+                           distribution=distribution, n_jobs=args.n_jobs, logs_dir=args.logs_dir)
 
 
 def command_line(args: argparse.Namespace, s: CompareSettings) -> str:
@@ -92,6 +94,8 @@ def command_line(args: argparse.Namespace, s: CompareSettings) -> str:
         parts += ["--sweep-count", str(s.sweep_count)]
     if s.distribution:
         parts += ["--distribution", "/".join(s.distribution)]
+    if s.logs_dir:
+        parts += ["--logs-dir", s.logs_dir]
     return shlex.join(parts)
 
 

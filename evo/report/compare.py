@@ -56,6 +56,7 @@ class CompareSettings:
         distribution: the (set, regime) whose per-frame errors are kept for the distribution
             figures (default: the first set, regime "all" if compared, else the last regime).
         n_jobs: joblib workers.
+        logs_dir: the folder of registered sessions of the "logs" set.
     """
 
     sets: tuple[str, ...] = ("heldout",)
@@ -69,6 +70,7 @@ class CompareSettings:
     sweep_count: int | None = None
     distribution: tuple[str, str] | None = None
     n_jobs: int = 2
+    logs_dir: str | None = None
 
     def __post_init__(self) -> None:
         if not self.sets:
@@ -151,7 +153,8 @@ def scenario_specs(settings: CompareSettings) -> dict[tuple[str, str], list]:
     """
     out: dict[tuple[str, str], list] = {}
     for s in settings.sets:
-        per = {r: scenario_set(s, r, count=settings.count, duration=settings.duration, dt=settings.dt)
+        per = {r: scenario_set(s, r, count=settings.count, duration=settings.duration, dt=settings.dt,
+                               folder=settings.logs_dir if s == "logs" else None)
                for r in settings.regimes}
         labels = {tuple(x.label for x in v) for v in per.values()}
         if len(per) > 1 and len(labels) == 1:
