@@ -18,7 +18,7 @@ from evo.search.settings import EXECUTION, RUN_REGIMES, RunSettings
 
 #: Run settings given by flags of the same name.
 RUN_FLAGS = ("estimator", "regime", "seed", "objective", "aggregate", "scenarios_count", "scenario_duration",
-             "scenario_set", "strategy", "generations", "time_budget", "stagnation", "n_jobs", "backend", "scheduler")
+             "scenario_set", "logs_dir", "strategy", "generations", "time_budget", "stagnation", "n_jobs", "backend", "scheduler")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,7 +45,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--objective", help="QUANTITY_STATISTIC to minimise (default: positions_mae)")
     p.add_argument("--aggregate", help=f"how regimes combine with --regime all: {', '.join(AGGREGATES)} (default: mean)")
     p.add_argument("--scenarios", dest="scenario_set",
-                   help="training scenario set: train, train-noisy (held-out noise model), sweep or mocap (default: train)")
+                   help="training scenario set: train, train-noisy (held-out noise model), sweep, mocap, train-live "
+                        "(simulated live units: 100 Hz, 10-bit, tick resampling) or logs (with --logs-dir) "
+                        "(default: train)")
+    p.add_argument("--logs-dir", help="logs set only: a folder of sessions registered with 'evo align --save'")
     p.add_argument("--scenarios-count", type=int, help="scenarios per regime (default: 3)")
     p.add_argument("--scenario-duration", type=float, metavar="S", help="seconds per scenario (default: 60)")
     p.add_argument("--space", metavar="FILE", help="a search-space TOML file (default: the family's built-in space)")

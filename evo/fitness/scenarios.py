@@ -36,7 +36,7 @@ TRAIN_NOISY_NOISE = HELDOUT_NOISE
 
 #: Sets made by other scenario sources, by the module that registers each (imported on first
 #: use, so this module depends on no source package: they depend on the simulator).
-PLUGIN_SETS: dict[str, str] = {"mocap": "evo.mocap.sets"}
+PLUGIN_SETS: dict[str, str] = {"mocap": "evo.mocap.sets", "train-live": "evo.live.sets", "logs": "evo.live.sets"}
 SETS: tuple[str, ...] = ("train", "train-noisy", "heldout", "sweep", *PLUGIN_SETS)
 #: name -> builder(regime=, count=, duration=, dt=, folder=) of the plugin sets.
 SET_BUILDERS: dict[str, Callable[..., list[Any]]] = {}
@@ -47,7 +47,7 @@ def register_set(name: str, builder: Callable[..., list[Any]]) -> None:
     SET_BUILDERS[name] = builder
 
 
-def _regime_index(regime: str) -> int:
+def regime_index(regime: str) -> int:
     if regime not in REGIMES:
         raise ScenarioError(f"unknown regime {regime!r}; known: {', '.join(REGIMES)}")
     return list(REGIMES).index(regime)
@@ -64,7 +64,8 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
         count: scenarios per regime (train, train-noisy), or per variant (held-out), or per T (sweep).
         duration: seconds per scenario.
         dt: frame interval.
-        folder: mocap only: the folder of .bvh clips (default: the shipped clips).
+        folder: mocap: the folder of .bvh clips (default: the shipped clips); logs: the folder
+            of registered sessions (required).
     """
     if name in PLUGIN_SETS:
         builder = SET_BUILDERS.get(name)
@@ -75,15 +76,15 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
     if count < 1:
         raise ScenarioError(f"count must be at least 1, got {count}")
     if name == "train":
-        base = TRAIN_SEED + 1000 * _regime_index(regime)
+        base = TRAIN_SEED + 1000 * regime_index(regime)
         return [ScenarioSpec(seed=base + i, regime=regime, duration=duration, dt=dt, noise=TRAIN_NOISE,
                              name=f"train-{regime}-{i}") for i in range(count)]
     if name == "train-noisy":
-        base = TRAIN_SEED + 1000 * _regime_index(regime) + 500
+        base = TRAIN_SEED + 1000 * regime_index(regime) + 500
         return [ScenarioSpec(seed=base + i, regime=regime, duration=duration, dt=dt, jitter=0.1,
                              noise=TRAIN_NOISY_NOISE, name=f"train-noisy-{regime}-{i}") for i in range(count)]
     if name == "heldout":
-        base = HELDOUT_SEED + 1000 * _regime_index(regime)
+        base = HELDOUT_SEED + 1000 * regime_index(regime)
         geometries = {
             "nominal": DEFAULT_GEOMETRY,
             "long": DEFAULT_GEOMETRY.scaled(0.34, 0.30),

@@ -38,7 +38,9 @@ RUN_FORMAT = 2
 #: The regimes a run may name; "all" trains on the union of the three speed regimes.
 RUN_REGIMES: tuple[str, ...] = ("fast", "medium", "slow", "all")
 ALL_REGIMES: tuple[str, ...] = ("fast", "medium", "slow")
-TRAINABLE_SETS: tuple[str, ...] = ("train", "train-noisy", "sweep", "mocap")
+TRAINABLE_SETS: tuple[str, ...] = ("train", "train-noisy", "sweep", "mocap", "train-live", "logs")
+#: Sets that ignore the regime (one set for a whole run).
+REGIMELESS_SETS: tuple[str, ...] = ("sweep", "mocap", "logs")
 #: Settings that change only how (and how long) a run executes; a resume may change them.
 EXECUTION: tuple[str, ...] = ("n_jobs", "backend", "scheduler", "generations", "time_budget", "stagnation")
 
@@ -91,6 +93,7 @@ class RunSettings:
     backend: str = "loky"
     scheduler: str = ""
     space: Any = None
+    logs_dir: str = ""
 
     def __post_init__(self) -> None:
         if RUN_CONSTRAINTS["name"].error(self.name):
@@ -103,6 +106,8 @@ class RunSettings:
             raise ScenarioError(f"scenario set {self.scenario_set!r} is for judging, not training; "
                                 f"train on {' or '.join(TRAINABLE_SETS)}")
         Objective.parse(self.objective)
+        if (self.scenario_set == "logs") != bool(self.logs_dir):
+            raise ScenarioError("--logs-dir goes with --scenarios logs, and --scenarios logs needs --logs-dir DIR")
         check_fields({f.name: getattr(self, f.name) for f in fields(self)}, RUN_CONSTRAINTS)
         if not get_family(self.estimator).searchable:
             raise ConfigError(f"estimator family {self.estimator!r} has no search space to evolve")
@@ -130,11 +135,14 @@ class RunSettings:
                 "run": run, "strategy": {self.strategy: self.resolved_params()}, "space": self.space.to_dict()}
 
     def digest(self) -> str:
-        """SHA-256 of everything the results depend on (not the execution settings)."""
-        data = self.to_dict()
-        data.pop("evo_version")
-        for k in EXECUTION:
-            data["run"].pop(k)
+        """SHA-256 of everything the results depend on (not the execution settings). Settings
+        at their defaults are left out, so a setting added to a later evo with a default that
+        keeps old results does not disown old checkpoints."""
+        defaults = {f.name: f.default for f in fields(self)}
+        run = {k: v for k, v in self.to_dict()["run"].items() if k not in EXECUTION and v != defaults[k]}
+        declared = {p.name: p.default for p in get_strategy(self.strategy).parameters}
+        params = {k: v for k, v in self.resolved_params().items() if v != declared.get(k)}
+        data = {"run": run, "strategy": {self.strategy: params}, "space": self.space.to_dict()}
         return hashlib.sha256(json.dumps(plain(data), sort_keys=True).encode()).hexdigest()
 
     @staticmethod
@@ -177,8 +185,8 @@ def training_specs(settings: RunSettings) -> list[ScenarioSpec]:
     specs: list[ScenarioSpec] = []
     for regime in settings.regimes:
         specs += scenario_set(settings.scenario_set, regime, count=settings.scenarios_count,
-                              duration=settings.scenario_duration, dt=settings.dt)
-        if settings.scenario_set in ("sweep", "mocap"):
+                              duration=settings.scenario_duration, dt=settings.dt, folder=settings.logs_dir or None)
+        if settings.scenario_set in REGIMELESS_SETS:
             break  # these sets ignore the regime
     return specs
 
