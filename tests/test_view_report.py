@@ -77,6 +77,7 @@ def test_evo_compare_lists_the_configuration_plots_in_its_report(tmp_path):
     run = tmp_path / "slow-run"
     run.mkdir()
     shutil.copy(ROOT / "runs/slow/best.toml", run / "best.toml")
+    shutil.copy(ROOT / "runs/slow/settings.toml", run / "settings.toml")  # a run folder has its settings
     p = argparse.ArgumentParser(prog="evo")
     compare_cli.register(p.add_subparsers(dest="command", required=True))
     out = tmp_path / "cmp"
