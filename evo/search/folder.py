@@ -124,12 +124,12 @@ class RunFolder:
     def prefix_digest(self, name: str, length: int) -> "hashlib._Hash":
         """SHA-256 of the first ``length`` bytes; :class:`EvoError` if the file is shorter."""
         path = self.file(name)
+        if path.is_dir():
+            raise EvoError(f"{path}: is a folder, not a file; refusing to resume")
         try:
             fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
         except FileNotFoundError:
             raise EvoError(f"{path}: missing; refusing to resume") from None
-        except IsADirectoryError:
-            raise EvoError(f"{path}: is a folder, not a file; refusing to resume") from None
         with os.fdopen(fd, "rb") as fh:
             size = os.fstat(fh.fileno()).st_size
             if size < length:
