@@ -8,6 +8,11 @@ class EvoError(Exception):
     """Base class of every error meant for the user."""
 
 
+def one_line(exc: BaseException) -> str:
+    """A library's exception text on one line (parsers put newlines in theirs)."""
+    return " ".join(str(exc).split())
+
+
 class ConfigError(EvoError):
     """An estimator configuration (or search space) file or value is invalid."""
 

@@ -47,7 +47,7 @@ def exported_config(folder: Path, rank: int = 1) -> Any:
     rf = RunFolder(folder)
     settings = rf.settings()
     codec = settings.space
-    rows = rf.hall_of_fame(codec.genes.names)
+    rows = rf.hall_of_fame(codec.genes)
     if rank < 1 or rank > len(rows):
         raise EvoError(f"{rf.file('hall_of_fame.csv')}: rank {rank} asked, the hall of fame holds ranks 1..{len(rows)}")
     row = rows[rank - 1]

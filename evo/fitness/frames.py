@@ -18,7 +18,7 @@ import pandas as pd
 from evo.arm.geometry import ANGLE_NAMES
 from evo.atomic import atomic_path
 from evo.arm.sensor import dequantise
-from evo.errors import FramesError
+from evo.errors import FramesError, one_line
 
 AXES = ("x", "y", "z")
 ANGLE_COLUMNS = list(ANGLE_NAMES)
@@ -90,7 +90,7 @@ def read_table(path: Path) -> pd.DataFrame:
         if path.suffix == ".csv":
             return pd.read_csv(path)
     except Exception as exc:  # pandas/pyarrow raise many types for a bad file
-        raise FramesError(f"{path}: cannot read frames ({exc})") from exc
+        raise FramesError(f"{path}: cannot read frames ({one_line(exc)})") from None
     raise FramesError(f"{path}: frames files end in .parquet or .csv")
 
 

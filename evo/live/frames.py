@@ -94,6 +94,9 @@ def session_frames(session: Session, tick: float = DEFAULT_TICK,
         a, b = (time_maps or {}).get(r, (0.0, 1.0))
         times.append(a + b * log.t)
         readings.append(device_readings(log, session.side))
-    frames, (lo, hi) = tick_frames(times, readings, tick, span)
+    try:
+        frames, (lo, hi) = tick_frames(times, readings, tick, span)
+    except SessionError as exc:
+        raise SessionError(f"{session.folder}: {exc}") from None
     gaps = [g for r, t in zip(ROLES, times) for g in find_gaps(r, t, 2 * tick, lo, hi)]
     return frames, sorted(gaps, key=lambda g: g.start)

@@ -28,7 +28,7 @@ import pandas as pd  # noqa: E402
 
 from evo.arm.geometry import ANGLE_NAMES, END_POINT_NAMES  # noqa: E402
 from evo.atomic import atomic_path  # noqa: E402
-from evo.errors import ConfigError  # noqa: E402
+from evo.errors import ConfigError, one_line  # noqa: E402
 from evo.fitness.metrics import UNITS  # noqa: E402
 from evo.report.compare import Errors  # noqa: E402
 from evo.report.hypotheses import ZEROS, best_estimator, crossings  # noqa: E402
@@ -67,7 +67,7 @@ def read_history(path: Path) -> pd.DataFrame:
     try:
         df = pd.read_csv(path)
     except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise ConfigError(f"{path}: cannot read the run history ({exc})") from None
+        raise ConfigError(f"{path}: cannot read the run history ({one_line(exc)})") from None
     missing = [c for c in HISTORY_COLUMNS if c not in df.columns]
     if missing:
         raise ConfigError(f"{path}: the run history has no column {', '.join(missing)}")

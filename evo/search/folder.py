@@ -150,18 +150,21 @@ class RunFolder:
         try:
             with open(path, newline="", encoding="utf-8") as fh:
                 return list(csv.reader(fh))
+        except IsADirectoryError:
+            raise EvoError(f"{path}: is a folder, not a file") from None
         except FileNotFoundError:
             raise EvoError(f"{path}: missing") from None
         except (UnicodeDecodeError, csv.Error) as exc:
             raise EvoError(f"{path}: not a CSV file evo wrote ({exc})") from None
 
-    def hall_of_fame(self, genes: Sequence[str]) -> list[dict[str, Any]]:
-        """The hall of fame's rows, validated: rank, score, generation, index and the genome."""
+    def hall_of_fame(self, genes: Any) -> list[dict[str, Any]]:
+        """The hall of fame's rows, validated against the run's :class:`GeneSpace`: rank, score,
+        generation, index and a genome inside the space."""
         path = self.file("hall_of_fame.csv")
         if not path.is_file():
             raise EvoError(f"{self.path}: no hall_of_fame.csv yet (no generation has finished)")
         rows = self.read_csv("hall_of_fame.csv")
-        want = hall_columns(genes)
+        want = hall_columns(genes.names)
         if not rows or rows[0] != want:
             raise EvoError(f"{path}: line 1: columns do not match the run's search space")
         out = []
@@ -176,6 +179,10 @@ class RunFolder:
                 raise EvoError(f"{path}: line {line}: {exc}") from None
             if rank != line - 1 or not np.isfinite(score) or not np.all(np.isfinite(genome)):
                 raise EvoError(f"{path}: line {line}: rank {row[0]}, score {row[1]}: not a valid hall-of-fame row")
+            try:
+                genes.check_genome(genome)
+            except EvoError as exc:
+                raise EvoError(f"{path}: line {line}: {exc}") from None
             out.append({"rank": rank, "score": score, "generation": gen, "index": index, "genome": genome})
         return out
 

@@ -22,6 +22,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from evo.errors import EvoError
 from evo.fitness.fitness import FitnessResult
 from evo.search.base import Strategy
 from evo.search.operators.termination import Termination, TerminationState, any_of
@@ -92,15 +93,24 @@ class RunLoop:
         return {"elapsed_s": self.elapsed, "best_so_far": self.best_so_far, "best_generation": self.best_generation,
                 "last_generation_s": self.last_generation_s, "finished": self.reason}
 
-    def load(self, checkpoint: dict[str, Any]) -> None:
-        """Continue from a checkpoint (see :class:`~evo.search.callbacks.Checkpoint`)."""
-        self.strategy.load_state_dict(checkpoint["strategy"])
-        loop = checkpoint["loop"]
-        self.elapsed, self.best_so_far = float(loop["elapsed_s"]), float(loop["best_so_far"])
-        self.best_generation, self.last_generation_s = int(loop["best_generation"]), float(loop["last_generation_s"])
+    def load(self, checkpoint: dict[str, Any], source: str = "checkpoint") -> None:
+        """Continue from a checkpoint (see :class:`~evo.search.callbacks.Checkpoint`); a
+        checkpoint whose data is not what evo writes is one :class:`EvoError`."""
+        try:
+            self.strategy.load_state_dict(checkpoint["strategy"])
+            loop = checkpoint["loop"]
+            self.elapsed, self.best_so_far = float(loop["elapsed_s"]), float(loop["best_so_far"])
+            self.best_generation = int(loop["best_generation"])
+            self.last_generation_s = float(loop["last_generation_s"])
+            states = {cb.name: checkpoint["callbacks"][cb.name] for cb in self.callbacks if cb.name is not None}
+        except EvoError as exc:
+            raise EvoError(f"{source}: {exc}") from None
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as exc:
+            raise EvoError(f"{source}: checkpoint data is not what evo writes ({type(exc).__name__}: {exc}); "
+                           f"refusing to resume") from None
         for cb in self.callbacks:
             if cb.name is not None:
-                cb.load(self, checkpoint["callbacks"].get(cb.name, {}))
+                cb.load(self, states[cb.name])
 
     def step(self) -> Generation:
         """One generation: ask, evaluate, tell, update the counters, run the callbacks."""

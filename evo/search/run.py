@@ -84,32 +84,37 @@ def run_search(folder: Path | str, settings: RunSettings, progress: bool = True,
     """
     rf = RunFolder(folder)
     with rf.lock():
-        strategy = make_strategy(settings)
-        codec = settings.space
-        specs = training_specs(settings)
-        evaluator = Evaluator(specs, settings.objective, settings.aggregate, settings.n_jobs, settings.backend,
-                              settings.scheduler or None)
-        logs = [CsvLog(rf, "evaluations.csv", evaluation_rows(_groups(settings))),
-                CsvLog(rf, "history.csv", history_rows)]
-        callbacks: list[Callback] = [*logs, HallOfFameFiles(rf, settings), Checkpoint(rf, settings, logs),
-                                     ProgressBar(settings.generations, settings.name, progress)]
-        if on_generation:
-            callbacks.append(OnGeneration(on_generation))
-
-        def evaluate(genomes: list) -> list[FitnessResult]:
-            return evaluator.evaluate([codec.decode(g) for g in genomes])
-
-        loop = RunLoop(strategy, evaluate, any_of(settings.generations, settings.time_budget or None,
-                                                  settings.stagnation or None), callbacks)
+        loop, evaluator = build_loop(rf, settings, progress, on_generation)
         if rf.exists("checkpoint.json") or rf.exists("checkpoint.pkl"):
             checkpoint = rf.read_checkpoint()
             check_checkpoint(checkpoint, settings, str(rf.path))
-            loop.load(checkpoint)  # checks the CSVs; changes nothing
+            loop.load(checkpoint, str(rf.file("checkpoint.json")))  # checks the CSVs; changes nothing
         if rf.settings() != settings:
             rf.write_settings(settings)  # new stopping/execution settings only
         # A finished run resumed without new stopping criteria starts no workers.
         done = loop.termination.done(loop.tstate()) is not None
         with contextlib.nullcontext(evaluator) if done else evaluator:
             reason = loop.run()
+    strategy = loop.strategy
     return RunOutcome(rf.path, strategy.generation, strategy.evaluations,
                       strategy.best.score if strategy.best else math.inf, reason)
+
+
+def build_loop(rf: RunFolder, settings: RunSettings, progress: bool = False,
+               on_generation: Callable[[int], None] | None = None) -> tuple[RunLoop, Evaluator]:
+    """The run loop of a run folder with its callbacks, and its (not yet entered) evaluator."""
+    strategy = make_strategy(settings)
+    codec = settings.space
+    evaluator = Evaluator(training_specs(settings), settings.objective, settings.aggregate, settings.n_jobs,
+                          settings.backend, settings.scheduler or None)
+    logs = [CsvLog(rf, "evaluations.csv", evaluation_rows(_groups(settings))), CsvLog(rf, "history.csv", history_rows)]
+    callbacks: list[Callback] = [*logs, HallOfFameFiles(rf, settings), Checkpoint(rf, settings, logs),
+                                 ProgressBar(settings.generations, settings.name, progress)]
+    if on_generation:
+        callbacks.append(OnGeneration(on_generation))
+
+    def evaluate(genomes: list) -> list[FitnessResult]:
+        return evaluator.evaluate([codec.decode(g) for g in genomes])
+
+    termination = any_of(settings.generations, settings.time_budget or None, settings.stagnation or None)
+    return RunLoop(strategy, evaluate, termination, callbacks), evaluator
