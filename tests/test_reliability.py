@@ -347,3 +347,42 @@ def test_workers_do_not_outlive_a_killed_run(tmp_path, sig):
         time.sleep(0.2)
     if sig == signal.SIGTERM:
         assert main(["evolve", "--resume", str(tmp_path / "w"), "--generations", "3", "--n-jobs", "1", "--quiet"]) == 0
+
+
+def test_two_runs_of_the_same_name_at_once(tmp_path, monkeypatch, capsys):
+    """The other process makes the folder between our checks and our mkdir: refused, and its
+    folder is left alone."""
+    import evo.search.run as run_module
+
+    real = run_module.make_strategy
+
+    def racing(settings):
+        (tmp_path / "x").mkdir()
+        (tmp_path / "x" / "theirs.txt").write_text("the other run\n")
+        return real(settings)
+
+    monkeypatch.setattr(run_module, "make_strategy", racing)
+    assert main(small(tmp_path, "x")) == 2
+    assert "already exists" in one_line(capsys)
+    assert (tmp_path / "x" / "theirs.txt").read_text() == "the other run\n"
+
+
+@pytest.mark.parametrize("suffix, cell", [(".csv", "abc"), (".parquet", [1.0, 2.0])])
+def test_frames_with_a_cell_that_is_not_a_number(tmp_path, capsys, suffix, cell):
+    import pandas as pd
+
+    src = tmp_path / "ok.csv"
+    assert main(["simulate", "--duration", "1", "-o", str(src)]) == 0
+    capsys.readouterr()
+    df = pd.read_csv(src)
+    df["o2y"] = df["o2y"].astype(object)
+    df.at[4, "o2y"] = cell
+    bad = tmp_path / f"bad{suffix}"
+    if suffix == ".csv":
+        df.to_csv(bad, index=False)
+    else:
+        df["o2y"] = [[v] if not isinstance(v, list) else v for v in df["o2y"]]  # a list-typed column
+        df.to_parquet(bad, index=False)
+    assert main(["estimate", str(bad), "--baseline", "zeros", "-o", str(tmp_path / "e.csv")]) == 2
+    line = one_line(capsys)
+    assert str(bad) in line and "column o2y" in line and ("row 1," in line or "row 5," in line), line
