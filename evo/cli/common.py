@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from evo.atomic import atomic_path
@@ -88,6 +89,20 @@ def read_config(path: str) -> Any:
     return load_config(Path(path))
 
 
+def write_angles(t: np.ndarray, angles: np.ndarray, path: Path) -> pd.DataFrame:
+    """Estimated angles per frame (t, a1..a7) as .csv (exact round-trip digits) or .parquet, atomically."""
+    from evo.arm.geometry import ANGLE_NAMES
+
+    df = pd.DataFrame(angles, columns=list(ANGLE_NAMES))
+    df.insert(0, "t", t)
+    with atomic_path(path) as tmp:
+        if Path(path).suffix == ".csv":
+            df.to_csv(tmp, index=False, float_format="%.17g")
+        else:
+            df.to_parquet(tmp, index=False)
+    return df
+
+
 def write_table(df: pd.DataFrame, path: Path) -> None:
     """Write a table as .csv, .parquet or .md (atomically)."""
     path = Path(path)
@@ -116,5 +131,5 @@ def check_output(path: str | None, suffixes: tuple[str, ...]) -> Path | None:
 
 
 __all__ = ["add_geometry_args", "geometry_from_args", "add_scenario_args", "spec_from_args", "refuse_ignored",
-           "check_not_an_input",
+           "check_not_an_input", "write_angles",
            "read_config", "write_table", "check_output", "ConfigError"]

@@ -6,9 +6,9 @@ import argparse
 
 import pandas as pd
 
-from evo.arm.geometry import ANGLE_NAMES
-from evo.atomic import atomic_path
-from evo.cli.common import add_geometry_args, check_not_an_input, check_output, geometry_from_args, read_config
+from evo.cli.common import (
+    add_geometry_args, check_not_an_input, check_output, geometry_from_args, read_config, write_angles,
+)
 from evo.estimator import BASELINES, make_estimator
 from evo.fitness.frames import read_frames
 from evo.fitness.metrics import metrics_table
@@ -38,13 +38,7 @@ def run(args: argparse.Namespace) -> int:
     geometry = geometry_from_args(args)
     target = read_config(args.config) if args.config else args.baseline
     est = make_estimator(target, geometry).run(frames.t, frames.observed)
-    df = pd.DataFrame(est, columns=list(ANGLE_NAMES))
-    df.insert(0, "t", frames.t)
-    with atomic_path(out) as tmp:
-        if out.suffix == ".csv":
-            df.to_csv(tmp, index=False, float_format="%.17g")
-        else:
-            df.to_parquet(tmp, index=False)
+    df = write_angles(frames.t, est, out)
     print(f"wrote {len(df)} estimated frames to {out}")
     if frames.angles is not None:
         with pd.option_context("display.float_format", "{:.4f}".format):

@@ -5,11 +5,8 @@ from __future__ import annotations
 import argparse
 import time
 
-import pandas as pd
 
-from evo.arm.geometry import ANGLE_NAMES
-from evo.atomic import atomic_path
-from evo.cli.common import add_geometry_args, check_output
+from evo.cli.common import add_geometry_args, check_output, write_angles
 from evo.cli.livecommon import load, session_geometry
 from evo.estimator.registry import make_estimator
 from evo.live.frames import DEFAULT_TICK, session_frames
@@ -47,13 +44,7 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     est = make_estimator(config, geometry).run(frames.t, frames.observed)
     took = time.perf_counter() - start
-    df = pd.DataFrame(est, columns=list(ANGLE_NAMES))
-    df.insert(0, "t", frames.t)
-    with atomic_path(out) as tmp:
-        if out.suffix == ".csv":
-            df.to_csv(tmp, index=False, float_format="%.17g")
-        else:
-            df.to_parquet(tmp, index=False)
+    df = write_angles(frames.t, est, out)
     span = frames.t[-1] - frames.t[0]
     print(f"wrote {len(df)} frames ({span:.2f} s of session, {session.side} arm) to {out}; "
           f"estimator {span / max(took, 1e-9):.0f}x real time")
