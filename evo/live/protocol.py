@@ -118,6 +118,8 @@ class Calibration:
     one_g: tuple[int, int, int]
 
     def __post_init__(self) -> None:
+        if len(self.zero) != 3 or len(self.one_g) != 3:
+            raise DeviceError(f"calibration zero {self.zero} / 1 g {self.one_g}: three counts each (X, Y, Z)")
         for z, o in zip(self.zero, self.one_g):
             if not (0 <= z <= 1023 and 0 <= o <= 1023 and o != z):
                 raise DeviceError(f"calibration zero {self.zero} / 1 g {self.one_g}: counts 0..1023 with 1 g != 0 g")
