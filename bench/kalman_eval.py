@@ -1,0 +1,79 @@
+"""Score kalman configs and the climber's evolved configs, raw and heading-aligned, on the
+named scenario sets (the measurements behind docs/model.md "Kalman family").
+
+    python bench/kalman_eval.py --kalman runs/kalman/fast.toml --climber runs/fast/best_export.toml \
+        --sets heldout/fast,mocap
+
+Each line: set/regime, estimator, end-point MAE raw and aligned, heading error (deg),
+covariance repairs. Nothing is asserted: read the numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Sequence
+
+import numpy as np
+
+from evo.estimator import Estimator, load_config
+from evo.estimator.kalman import KalmanConfig, KalmanEstimator, load_kalman_config
+from evo.fitness.aligned import AlignedSums, aligned_error_sums
+from evo.fitness.metrics import ErrorSums, QUANTITIES, error_sums
+from evo.fitness.scenario import Scenario
+from evo.fitness.scenarios import scenario_set
+
+
+def scenarios_of(where: str, count: int | None = None, duration: float | None = None) -> list[Scenario]:
+    """"heldout/fast", "train/slow", "mocap", ... simulated."""
+    name, _, regime = where.partition("/")
+    kw = {}
+    if count is not None:
+        kw["count"] = count
+    if duration is not None:
+        kw["duration"] = duration
+    return [s.simulate() for s in scenario_set(name, regime or "all", **kw)]
+
+
+def score(estimator_of, scenarios: Sequence[Scenario]) -> dict[str, float]:
+    """Pooled raw and aligned end-point MAE, heading error and repairs of an estimator factory."""
+    raw = ErrorSums(np.zeros(len(QUANTITIES)), np.zeros(len(QUANTITIES)), 0)
+    al = AlignedSums.zero()
+    repairs = 0
+    for sc in scenarios:
+        est = estimator_of(sc.geometry)
+        angles = est.run(sc.frames.t, sc.frames.observed)
+        raw = raw + error_sums(sc.frames.angles, angles, sc.geometry)
+        al = al + aligned_error_sums(sc.frames.angles, angles, sc.geometry)
+        repairs += getattr(est, "repairs", 0)
+    return {"raw": raw.value("positions", "mae"), "aligned": al.value("aligned_positions", "mae"),
+            "heading": al.value("heading", "mae"), "tip": raw.value("tip", "mae"),
+            "aligned_tip": al.value("aligned_tip", "mae"), "repairs": repairs}
+
+
+def kalman(config: KalmanConfig):
+    return lambda geometry: KalmanEstimator(config, geometry)
+
+
+def climber(path: str):
+    config = load_config(path)
+    return lambda geometry: Estimator(config, geometry)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--kalman", action="append", default=[], metavar="TOML")
+    ap.add_argument("--climber", action="append", default=[], metavar="TOML")
+    ap.add_argument("--sets", default="heldout/fast,heldout/medium,heldout/slow,mocap")
+    args = ap.parse_args()
+    ests = {p: kalman(load_kalman_config(p)) for p in args.kalman}
+    ests.update({p: climber(p) for p in args.climber})
+    for where in args.sets.split(","):
+        scs = scenarios_of(where)
+        for name, factory in ests.items():
+            r = score(factory, scs)
+            print(f"{where:15s} {name:40s} raw {r['raw']:.4f}  aligned {r['aligned']:.4f}  "
+                  f"heading {r['heading']:5.1f} deg  repairs {r['repairs']}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

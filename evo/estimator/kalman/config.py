@@ -1,0 +1,201 @@
+"""Settings of the ``kalman`` estimator family: the statistical deviations the thesis's
+"Future work" says "need to be known", and the filter's structural choices (issue 11).
+
+TOML form (a top-level ``family = "kalman"`` names the family; ``[provenance]`` optional)::
+
+    family = "kalman"
+
+    [kalman]
+    process = [..7 jerk (or acceleration) deviations, one per joint..]
+    measurement = [..3 reading deviations in m/s², one per sensor..]
+    init_angle = 0.3      # start deviations
+    init_rate = 1.0
+    init_accel = 10.0
+    state = "accelerations"   # or "rates"
+    iterations = 2            # 1: extended filter; more: iterated
+    saturation = "onesided"   # or "drop", "keep"
+    start = "static"          # or "middle"
+    clamp = true
+
+Every deviation must be a positive number; errors name the file and the key.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Literal
+
+import tomli_w
+
+from evo.atomic import atomic_write_text
+from evo.errors import ConfigError
+from evo.schema import check_bool, check_sections, first_item_error, number_in
+
+FAMILY = "kalman"
+STATES: tuple[str, ...] = ("accelerations", "rates")
+SATURATIONS: tuple[str, ...] = ("onesided", "drop", "keep")
+STARTS: tuple[str, ...] = ("static", "middle")
+MAX_DEVIATION = 1e6
+
+_deviation = number_in(0.0, MAX_DEVIATION, lo_open=True)
+
+
+def _list_of(n: int):
+    def check(v: Any) -> str | None:
+        if not isinstance(v, (list, tuple)):
+            return f"must be a list of {n} numbers, got {v!r}"
+        if len(v) != n:
+            return f"must have {n} values, got {len(v)}"
+        return first_item_error(v, _deviation)
+    return check
+
+
+def _choice(choices: tuple[str, ...]):
+    def check(v: Any) -> str | None:
+        return None if v in choices else f"must be one of {', '.join(choices)}; got {v!r}"
+    return check
+
+
+def _int_in(lo: int, hi: int):
+    def check(v: Any) -> str | None:
+        if not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi:
+            return f"must be an integer in [{lo}, {hi}], got {v!r}"
+        return None
+    return check
+
+
+SCHEMA: dict[str, dict[str, Any]] = {
+    "kalman": {
+        "process": _list_of(7),
+        "measurement": _list_of(3),
+        "init_angle": _deviation,
+        "init_rate": _deviation,
+        "init_accel": _deviation,
+        "state": _choice(STATES),
+        "iterations": _int_in(1, 10),
+        "saturation": _choice(SATURATIONS),
+        "start": _choice(STARTS),
+        "clamp": check_bool,
+    },
+}
+
+
+@dataclass(frozen=True)
+class KalmanConfig:
+    """The filter's settings (defaults: tuned on train/all, see docs/model.md "Kalman family").
+
+    Attributes:
+        process: per joint a1..a7, the deviation of the white noise driving the state's
+            highest derivative (jerk in rad/s³·√s with accelerations in the state,
+            angular acceleration in rad/s²·√s without).
+        measurement: per sensor (upper, fore, hand), the deviation of a reading, m/s²
+            (quantisation, idle noise and everything the model does not know).
+        init_angle, init_rate, init_accel: deviations of the start state.
+        state: "accelerations" (angles, rates, accelerations) or "rates" (angles, rates).
+        iterations: Gauss–Newton iterations of the update (1 is the extended filter).
+        saturation: what a reading at 0 or 255 counts does (see evo.estimator.kalman.filter).
+        start: "static" (the climber's static solution of the first frame) or "middle"
+            (the middle of the joint limits).
+        clamp: keep the angles inside the joint limits.
+    """
+
+    process: tuple[float, ...] = (120.0, 120.0, 120.0, 120.0, 120.0, 120.0, 120.0)
+    measurement: tuple[float, ...] = (1.0, 1.0, 1.0)
+    init_angle: float = 0.3
+    init_rate: float = 1.0
+    init_accel: float = 10.0
+    state: Literal["accelerations", "rates"] = "accelerations"
+    iterations: int = 2
+    saturation: Literal["onesided", "drop", "keep"] = "onesided"
+    start: Literal["static", "middle"] = "static"
+    clamp: bool = True
+    provenance: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "process", tuple(float(v) for v in self.process))
+        object.__setattr__(self, "measurement", tuple(float(v) for v in self.measurement))
+        check_sections({"kalman": _body(self)}, SCHEMA, "<kalman config>")
+
+    @property
+    def family(self) -> str:
+        return FAMILY
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (TOML-ready), with the family key."""
+        out: dict[str, Any] = {"family": FAMILY, "kalman": _body(self)}
+        if self.provenance:
+            out["provenance"] = dict(self.provenance)
+        return out
+
+    @staticmethod
+    def from_dict(data: Any, source: str = "<config>") -> "KalmanConfig":
+        """A validated config from plain data; errors name ``source`` and the key."""
+        if isinstance(data, dict) and data.get("family", FAMILY) != FAMILY:
+            raise ConfigError(f"{source}: family: this is the {FAMILY!r} family's reader, got {data['family']!r}")
+        check_sections(data, SCHEMA, source, allowed_extra=("family", "provenance"))
+        prov = data.get("provenance", {})
+        if not isinstance(prov, dict) or not all(isinstance(v, (str, int, float, bool)) for v in prov.values()):
+            raise ConfigError(f"{source}: [provenance] holds plain strings and numbers only")
+        k = data["kalman"]
+        return KalmanConfig(**{f.name: k[f.name] for f in fields(KalmanConfig) if f.name in k},
+                            provenance=tuple((str(a), str(b)) for a, b in prov.items()))
+
+    def with_genes(self, genes: dict[str, float]) -> "KalmanConfig":
+        """This config with the named deviations of :data:`KALMAN_GENES` replaced."""
+        process, measurement = list(self.process), list(self.measurement)
+        scalars: dict[str, float] = {}
+        for name, value in genes.items():
+            if name.startswith("process_"):
+                process[int(name[len("process_a"):]) - 1] = value
+            elif name.startswith("measurement_"):
+                measurement[SENSORS.index(name[len("measurement_"):])] = value
+            elif name in ("init_angle", "init_rate", "init_accel"):
+                scalars[name] = value
+            else:
+                raise ConfigError(f"unknown kalman gene {name!r}")
+        from dataclasses import replace
+        return replace(self, process=tuple(process), measurement=tuple(measurement), **scalars)
+
+
+def _body(c: KalmanConfig) -> dict[str, Any]:
+    return {"process": list(c.process), "measurement": list(c.measurement), "init_angle": c.init_angle,
+            "init_rate": c.init_rate, "init_accel": c.init_accel, "state": c.state,
+            "iterations": c.iterations, "saturation": c.saturation, "start": c.start, "clamp": c.clamp}
+
+
+SENSORS: tuple[str, ...] = ("upper", "fore", "hand")
+
+#: The search's genes: (parameter name, low, high), all searched on a log scale.
+KALMAN_GENES: tuple[tuple[str, float, float], ...] = (
+    *((f"process_a{j}", 1.0, 3000.0) for j in range(1, 8)),
+    *((f"measurement_{s}", 0.05, 20.0) for s in SENSORS),
+    ("init_angle", 0.01, 3.0),
+)
+
+
+def load_kalman_config(path: Path | str) -> KalmanConfig:
+    """Read a kalman TOML config file."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such config file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    return KalmanConfig.from_dict(data, str(path))
+
+
+def dumps_kalman_config(config: KalmanConfig, header: str = "") -> str:
+    body = tomli_w.dumps(config.to_dict(), multiline_strings=False)
+    if header:
+        body = "".join(f"# {line}\n" for line in header.splitlines()) + "\n" + body
+    return body
+
+
+def save_kalman_config(config: KalmanConfig, path: Path | str, header: str = "") -> None:
+    """Write a kalman config as TOML, atomically."""
+    atomic_write_text(Path(path), dumps_kalman_config(config, header))

@@ -1,0 +1,287 @@
+"""The Kalman filter's compiled hot loop (thesis: "Future work"; issue 11).
+
+An iterated extended Kalman filter (Gauss–Newton form; one iteration is the plain EKF)
+on the seven angles and their rates (``nd = 2``) or rates and accelerations (``nd = 3``),
+state laid out by derivative: x[d·7 + j]. Process model: white noise on the highest
+derivative, per joint j of spectral density ``q[j]`` (a discrete Wiener process). The
+measurement is the nine readings through :func:`evo.estimator.kalman.model.readings`
+(the simulator's exact sensor model); its Jacobian by central differences (exact for the
+rates and accelerations, in which the readings are quadratic and linear).
+
+Saturation (a WiiMote axis at 0 or 255 counts): ``SAT_KEEP`` uses the reading as any
+other; ``SAT_DROP`` ignores it; ``SAT_ONESIDED`` ignores it when the prediction is past the
+rail already (the reading says only "at least this much") and uses it otherwise.
+Joint limits: angles are clamped into the limits and rates/accelerations pointing out of
+them zeroed. The covariance update is Joseph's form, symmetrised; when a Cholesky
+factorisation shows it is not positive definite, a growing multiple of the identity is
+added until it is (a "repair", counted); a non-finite state restarts from the prediction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from evo.estimator.kalman.model import readings
+
+_jit = numba.njit(cache=True, nogil=True)
+
+SAT_KEEP, SAT_DROP, SAT_ONESIDED = 0, 1, 2
+#: Memory slots: last frame time, frames seen, covariance repairs.
+M_T, M_N, M_REPAIRS = 0, 1, 2
+EPS_ANGLE = 1e-6
+
+
+@_jit
+def _cholesky(a, out):
+    """Lower Cholesky factor of a (n, n) into out; False when a is not positive definite."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            s = a[i, j]
+            for k in range(j):
+                s -= out[i, k] * out[j, k]
+            if i == j:
+                if not s > 0.0:
+                    return False
+                out[i, i] = math.sqrt(s)
+            else:
+                out[i, j] = s / out[j, j]
+        for j in range(i + 1, n):
+            out[i, j] = 0.0
+    return True
+
+
+@_jit
+def _chol_solve(lo, b):
+    """Solve (L Lᵀ) x = b in place for each column of b (m, k)."""
+    m, k = b.shape
+    for c in range(k):
+        for i in range(m):
+            s = b[i, c]
+            for j in range(i):
+                s -= lo[i, j] * b[j, c]
+            b[i, c] = s / lo[i, i]
+        for i in range(m - 1, -1, -1):
+            s = b[i, c]
+            for j in range(i + 1, m):
+                s -= lo[j, i] * b[j, c]
+            b[i, c] = s / lo[i, i]
+
+
+@_jit
+def _make_pd(p, scratch, floor):
+    """Symmetrise p; add a growing multiple of I until it is positive definite. Returns
+    whether a repair was needed."""
+    n = p.shape[0]
+    for i in range(n):
+        for j in range(i):
+            v = 0.5 * (p[i, j] + p[j, i])
+            p[i, j] = v
+            p[j, i] = v
+    if _cholesky(p, scratch):
+        return False
+    lam = floor
+    for _ in range(60):
+        for i in range(n):
+            p[i, i] += lam
+        if _cholesky(p, scratch):
+            return True
+        lam *= 4.0
+    for i in range(n):  # nothing helped: start the covariance afresh
+        for j in range(n):
+            p[i, j] = 0.0
+        p[i, i] = 1.0
+    return True
+
+
+@_jit
+def _measure(x, nd, arm, scratch, h):
+    """Readings h (9,) of state x."""
+    a = x[0:7]
+    da = x[7:14]
+    if nd == 3:
+        dda = x[14:21]
+    else:
+        dda = np.zeros(7)
+    readings(a, da, dda, arm, scratch, h.reshape(3, 3))
+
+
+@_jit
+def _jacobian(x, nd, arm, scratch, hj, xs, hp, hm):
+    """Central-difference Jacobian hj (9, n) of the readings at x."""
+    n = x.shape[0]
+    for c in range(n):
+        step = EPS_ANGLE if c < 7 else 1e-3 * (1.0 + abs(x[c]))
+        xs[:] = x
+        xs[c] = x[c] + step
+        _measure(xs, nd, arm, scratch, hp)
+        xs[c] = x[c] - step
+        _measure(xs, nd, arm, scratch, hm)
+        for r in range(9):
+            hj[r, c] = (hp[r] - hm[r]) / (2.0 * step)
+
+
+@_jit
+def _predict(x, p, dt, q, nd, f, tmp):
+    n = x.shape[0]
+    for j in range(7):
+        if nd == 3:
+            x[j] += dt * x[7 + j] + 0.5 * dt * dt * x[14 + j]
+            x[7 + j] += dt * x[14 + j]
+        else:
+            x[j] += dt * x[7 + j]
+    f[:, :] = 0.0
+    for i in range(n):
+        f[i, i] = 1.0
+    for j in range(7):
+        f[j, 7 + j] = dt
+        if nd == 3:
+            f[j, 14 + j] = 0.5 * dt * dt
+            f[7 + j, 14 + j] = dt
+    tmp[:, :] = f @ p
+    p[:, :] = tmp @ f.T
+    for j in range(7):
+        s = q[j] * q[j]
+        if nd == 3:
+            d2, d3, d4, d5 = dt * dt, dt ** 3, dt ** 4, dt ** 5
+            p[j, j] += s * d5 / 20.0
+            p[j, 7 + j] += s * d4 / 8.0
+            p[7 + j, j] += s * d4 / 8.0
+            p[j, 14 + j] += s * d3 / 6.0
+            p[14 + j, j] += s * d3 / 6.0
+            p[7 + j, 7 + j] += s * d3 / 3.0
+            p[7 + j, 14 + j] += s * d2 / 2.0
+            p[14 + j, 7 + j] += s * d2 / 2.0
+            p[14 + j, 14 + j] += s * dt
+        else:
+            p[j, j] += s * dt ** 3 / 3.0
+            p[j, 7 + j] += s * dt * dt / 2.0
+            p[7 + j, j] += s * dt * dt / 2.0
+            p[7 + j, 7 + j] += s * dt
+
+
+@_jit
+def _clamp(x, nd, lower, upper):
+    for j in range(7):
+        if x[j] < lower[j]:
+            x[j] = lower[j]
+            for d in range(1, nd):
+                if x[7 * d + j] < 0.0:
+                    x[7 * d + j] = 0.0
+        elif x[j] > upper[j]:
+            x[j] = upper[j]
+            for d in range(1, nd):
+                if x[7 * d + j] > 0.0:
+                    x[7 * d + j] = 0.0
+
+
+@_jit
+def run_filter(t, z_all, x, p, mem, q, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi,
+               clamp, lower, upper, mirror, arm, out):
+    """Filter frames t (N,), readings z_all (N, 3, 3) from state x (n,), covariance p (n, n)
+    and memory mem (last t, frames, repairs); writes angles out (N, 7) and updates x, p, mem.
+    The first frame ever (mem[M_N] == 0) is an update of the given start, without a prediction."""
+    n = x.shape[0]
+    scratch = np.zeros((3, 3, 3))
+    f = np.zeros((n, n))
+    tmp = np.zeros((n, n))
+    lo_n = np.zeros((n, n))
+    hj = np.zeros((9, n))
+    xs = np.zeros(n)
+    hp = np.zeros(9)
+    hm = np.zeros(9)
+    h = np.zeros(9)
+    z = np.zeros(9)
+    use = np.zeros(9, dtype=np.bool_)
+    xp = np.zeros(n)
+    xi = np.zeros(n)
+    pht = np.zeros((n, 9))
+    s = np.zeros((9, 9))
+    lo9 = np.zeros((9, 9))
+    kt = np.zeros((9, n))
+    ikh = np.zeros((n, n))
+    for k in range(t.shape[0]):
+        for i in range(3):
+            for c in range(3):
+                v = z_all[k, i, c]
+                z[3 * i + c] = -v if (mirror and c == 1) else v
+        if mem[M_N] > 0:
+            _predict(x, p, t[k] - mem[M_T], q, nd, f, tmp)
+            if _make_pd(p, lo_n, 1e-12):
+                mem[M_REPAIRS] += 1
+        xp[:] = x
+        xi[:] = x
+        for it in range(iterations):
+            _measure(xi, nd, arm, scratch, h)
+            _jacobian(xi, nd, arm, scratch, hj, xs, hp, hm)
+            for r in range(9):
+                zi = z_all[k, r // 3, r % 3]
+                sat_high = zi >= sat_hi
+                sat_low = zi <= sat_lo
+                if mirror and r % 3 == 1:
+                    sat_high, sat_low = sat_low, sat_high
+                use[r] = True
+                if sat_high or sat_low:
+                    if sat_mode == SAT_DROP:
+                        use[r] = False
+                    elif sat_mode == SAT_ONESIDED:
+                        if (sat_high and h[r] >= z[r]) or (sat_low and h[r] <= z[r]):
+                            use[r] = False
+            # innovation of the linearisation at xi: z - h(xi) - H (xp - xi)
+            for r in range(9):
+                if not use[r]:
+                    for c in range(n):
+                        hj[r, c] = 0.0
+            pht[:, :] = p @ hj.T
+            s[:, :] = hj @ pht
+            for r in range(9):
+                s[r, r] += r_dev[r // 3] ** 2 if use[r] else 1.0
+            if not _cholesky(s, lo9):
+                for r in range(9):
+                    s[r, r] += 1e-9
+                _cholesky(s, lo9)
+            kt[:, :] = pht.T
+            _chol_solve(lo9, kt)  # kt = S⁻¹ H P, the transposed gain
+            for c in range(n):
+                acc = 0.0
+                for r in range(9):
+                    if use[r]:
+                        y = z[r] - h[r]
+                        for cc in range(n):
+                            y -= hj[r, cc] * (xp[cc] - xi[cc])
+                        acc += kt[r, c] * y
+                xs[c] = xp[c] + acc
+            xi[:] = xs
+        # Joseph form with the last linearisation: (I - K H) P (I - K H)ᵀ + K R Kᵀ
+        ikh[:, :] = -(kt.T @ hj)
+        for i in range(n):
+            ikh[i, i] += 1.0
+        tmp[:, :] = ikh @ p
+        p[:, :] = tmp @ ikh.T
+        for i in range(n):
+            for j in range(n):
+                acc = 0.0
+                for r in range(9):
+                    if use[r]:
+                        acc += kt[r, i] * kt[r, j] * r_dev[r // 3] ** 2
+                p[i, j] += acc
+        finite = True
+        for i in range(n):
+            if not math.isfinite(xi[i]):
+                finite = False
+        if finite:
+            x[:] = xi
+        else:
+            x[:] = xp
+            mem[M_REPAIRS] += 1
+        if _make_pd(p, lo_n, 1e-12):
+            mem[M_REPAIRS] += 1
+        if clamp:
+            _clamp(x, nd, lower, upper)
+        for j in range(7):
+            out[k, j] = x[j]
+        mem[M_T] = t[k]
+        mem[M_N] += 1

@@ -1,0 +1,99 @@
+"""The Kalman filter's measurement function: the simulator's exact sensor model, compiled
+(thesis: "Acceleration calculations"; SPEC §2–3).
+
+    s_n = O_nᵀ (g + a_n),   a_n = d²L_n/dt²  by the chain rule through the joint angles
+
+It performs the operations of :func:`evo.arm.kinematics.sensor_readings_first` for one pose
+(value, first and second time derivative carried through each elementary rotation, then the
+world vector turned into each sensor's frame) on a nominal left arm: a right arm's readings
+are mirrored in Y before they reach the filter, and an estimator knows no mount tilts.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from evo.arm.geometry import ArmGeometry
+from evo.arm.kinematics import _RZ90
+from evo.arm.sensor import G
+
+_jit = numba.njit(cache=True, nogil=True)
+
+# Component pairs (u, w) each elementary rotation mixes (evo.arm.rotations.PAIRS).
+X_U, X_W, Y_U, Y_W, Z_U, Z_W = 1, 2, 0, 2, 0, 1
+
+
+def arm_numbers(geometry: ArmGeometry) -> np.ndarray:
+    """(l1, l2, m1 xyz, m2 xyz, W3-turned m3 xyz): the 11 numbers the sensor model needs."""
+    m = np.array(geometry.mounts, dtype=float)
+    m[2] = _RZ90 @ m[2]
+    return np.concatenate([[geometry.upper_arm, geometry.forearm], m.ravel()])
+
+
+@_jit
+def _rot_jet(p, k0, k1, u, w, th, th1, th2):
+    """In place: points k0..k1-1 of jets p[k, d, xyz] turned by R(th(t)) (printed convention)."""
+    c, s = math.cos(th), math.sin(th)
+    sq = th1 * th1
+    for k in range(k0, k1):
+        v0u, v0w = p[k, 0, u], p[k, 0, w]
+        v1u, v1w = p[k, 1, u], p[k, 1, w]
+        v2u, v2w = p[k, 2, u], p[k, 2, w]
+        q0u = c * v0u + s * v0w
+        q0w = c * v0w - s * v0u
+        q1u = c * v1u + s * v1w
+        q1w = c * v1w - s * v1u
+        p[k, 0, u] = q0u
+        p[k, 0, w] = q0w
+        p[k, 1, u] = th1 * q0w + q1u
+        p[k, 1, w] = q1w - th1 * q0u
+        p[k, 2, u] = th2 * q0w - sq * q0u + 2.0 * th1 * q1w + (c * v2u + s * v2w)
+        p[k, 2, w] = -th2 * q0u - sq * q0w - 2.0 * th1 * q1u + (c * v2w - s * v2u)
+
+
+@_jit
+def _rot_back(v, k0, k1, u, w, th):
+    """In place: vectors k0..k1-1 of v[k, xyz] turned by R(th)ᵀ."""
+    c, s = math.cos(th), -math.sin(th)
+    for k in range(k0, k1):
+        a, b = v[k, u], v[k, w]
+        v[k, u] = c * a + s * b
+        v[k, w] = c * b - s * a
+
+
+@_jit
+def readings(a, da, dda, arm, p, out):
+    """Exact readings out[sensor, xyz] (m/s²) of a left arm with angles a, rates da and
+    accelerations dda (7,); ``arm`` from :func:`arm_numbers`; ``p`` (3, 3, 3) is scratch."""
+    p[:, :, :] = 0.0
+    for i in range(3):
+        p[0, 0, i] = arm[2 + i]
+        p[1, 0, i] = arm[5 + i]
+        p[2, 0, i] = arm[8 + i]
+    _rot_jet(p, 2, 3, X_U, X_W, a[6], da[6], dda[6])
+    _rot_jet(p, 2, 3, Z_U, Z_W, a[5], da[5], dda[5])
+    _rot_jet(p, 2, 3, Y_U, Y_W, a[4], da[4], dda[4])
+    p[2, 0, 1] += arm[1]
+    _rot_jet(p, 1, 3, Z_U, Z_W, a[3], da[3], dda[3])
+    p[1, 0, 1] += arm[0]
+    p[2, 0, 1] += arm[0]
+    _rot_jet(p, 0, 3, Y_U, Y_W, a[2] - a[0], da[2] - da[0], dda[2] - dda[0])
+    _rot_jet(p, 0, 3, X_U, X_W, a[1], da[1], dda[1])
+    _rot_jet(p, 0, 3, Y_U, Y_W, a[0], da[0], dda[0])
+    for k in range(3):
+        out[k, 0] = p[k, 2, 0]
+        out[k, 1] = p[k, 2, 1]
+        out[k, 2] = p[k, 2, 2] + G
+    _rot_back(out, 0, 3, Y_U, Y_W, a[0])
+    _rot_back(out, 0, 3, X_U, X_W, a[1])
+    _rot_back(out, 0, 3, Y_U, Y_W, a[2] - a[0])
+    _rot_back(out, 1, 3, Z_U, Z_W, a[3])
+    _rot_back(out, 2, 3, Y_U, Y_W, a[4])
+    _rot_back(out, 2, 3, Z_U, Z_W, a[5])
+    _rot_back(out, 2, 3, X_U, X_W, a[6])
+    x, y = out[2, 0], out[2, 1]  # W3 = Rz(pi/2): its transpose maps (x, y) to (-y, x)
+    out[2, 0] = -y
+    out[2, 1] = x

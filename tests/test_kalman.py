@@ -1,0 +1,143 @@
+"""The kalman estimator family (evo.estimator.kalman): exact sensor model, streaming equals
+batch, causal, limits, saturation, covariance repair, config validation (issue 11)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from evo.arm.geometry import DEFAULT_GEOMETRY
+from evo.arm.kinematics import sensor_readings
+from evo.errors import ConfigError
+from evo.estimator.kalman import (
+    KALMAN_GENES, KalmanConfig, KalmanEstimator, dumps_kalman_config, load_kalman_config, save_kalman_config,
+)
+from evo.estimator.kalman.estimator import SAT_HIGH, SAT_LOW
+from evo.estimator.kalman.model import arm_numbers, readings
+from evo.fitness.metrics import error_sums
+from evo.fitness.scenario import NoiseSpec, ScenarioSpec
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return ScenarioSpec(seed=11, regime="medium", duration=8.0, noise=NoiseSpec(idle_noise=0.7)).simulate()
+
+
+def test_measurement_function_is_the_simulators_sensor_model():
+    rng = np.random.default_rng(0)
+    for geometry in (DEFAULT_GEOMETRY, DEFAULT_GEOMETRY.scaled(0.34, 0.3)):
+        a, da, dda = rng.normal(size=(3, 20, 7)) * np.array([1.0, 3.0, 30.0])[:, None, None]
+        want = sensor_readings(a, da, dda, geometry)
+        arm, scratch, out = arm_numbers(geometry), np.zeros((3, 3, 3)), np.zeros((3, 3))
+        for i in range(20):
+            readings(a[i], da[i], dda[i], arm, scratch, out)
+            assert np.abs(out - want[i]).max() < 1e-12
+
+
+def test_streaming_equals_batch_and_is_causal(scenario):
+    t, obs = scenario.frames.t, scenario.frames.observed
+    k = KalmanEstimator(KalmanConfig(), scenario.geometry)
+    batch = k.run(t, obs)
+    k.reset()
+    stream = np.array([k.step(ti, oi) for ti, oi in zip(t, obs)])
+    assert np.array_equal(batch, stream)
+    # a later reading changes nothing before it
+    changed = obs.copy()
+    changed[150:] += 5.0
+    assert np.array_equal(k.run(t, changed)[:150], batch[:150])
+    assert not np.array_equal(k.run(t, changed)[150:], batch[150:])
+
+
+def test_tracks_the_motion_far_better_than_zeros(scenario):
+    k = KalmanEstimator(KalmanConfig(), scenario.geometry)
+    est = k.run(scenario.frames.t, scenario.frames.observed)
+    err = error_sums(scenario.frames.angles, est, scenario.geometry).value("positions", "mae")
+    zeros = error_sums(scenario.frames.angles, np.zeros_like(est), scenario.geometry).value("positions", "mae")
+    assert np.isfinite(est).all() and err < 0.6 * zeros
+
+
+def test_angles_stay_inside_the_joint_limits(scenario):
+    obs = scenario.frames.observed * 1.7  # readings no arm of this size can give
+    est = KalmanEstimator(KalmanConfig(), scenario.geometry).run(scenario.frames.t, obs)
+    lim = scenario.geometry.limits
+    assert np.all(est >= np.array(lim.lower) - 1e-12) and np.all(est <= np.array(lim.upper) + 1e-12)
+    free = KalmanEstimator(replace(KalmanConfig(), clamp=False), scenario.geometry).run(scenario.frames.t, obs)
+    assert np.isfinite(free).all()
+
+
+def test_saturated_axes_follow_the_chosen_rule(scenario):
+    t, obs = scenario.frames.t, scenario.frames.observed.copy()
+    sat = obs.copy()
+    sat[100:110, 2, 0] = SAT_HIGH + 1e-6  # a rail: only "at least this much"
+    base = KalmanEstimator(replace(KalmanConfig(), saturation="drop"), scenario.geometry)
+    # dropping a railed axis is the same as dropping it whatever its value
+    other = sat.copy()
+    other[100:110, 2, 0] = 500.0
+    assert np.array_equal(base.run(t, sat), base.run(t, other))
+    keep = KalmanEstimator(replace(KalmanConfig(), saturation="keep"), scenario.geometry)
+    assert not np.array_equal(keep.run(t, sat), keep.run(t, other))
+    assert SAT_LOW < 0 < SAT_HIGH
+
+
+def test_covariance_repairs_are_counted_not_nan(scenario):
+    t, obs = scenario.frames.t, scenario.frames.observed.copy()
+    obs[50] = 1e150  # overflows the update's arithmetic
+    k = KalmanEstimator(KalmanConfig(), scenario.geometry)
+    est = k.run(t, obs)
+    assert np.isfinite(est).all() and k.repairs >= 1
+    k.run(scenario.frames.t, scenario.frames.observed)
+    assert k.repairs == 0  # run() starts afresh
+
+
+def test_right_arm_is_the_mirrored_left_arm(scenario):
+    t, obs = scenario.frames.t, scenario.frames.observed
+    mirrored = obs.copy()
+    mirrored[..., 1] *= -1.0
+    left = KalmanEstimator(KalmanConfig(), scenario.geometry).run(t, obs)
+    right = KalmanEstimator(KalmanConfig(), replace(scenario.geometry, side="right")).run(t, mirrored)
+    assert np.allclose(left, right, atol=1e-9)
+
+
+@pytest.mark.parametrize("state,iterations,start", [("rates", 1, "middle"), ("accelerations", 3, "static")])
+def test_variants_run_and_stream(scenario, state, iterations, start):
+    cfg = replace(KalmanConfig(), state=state, iterations=iterations, start=start)
+    k = KalmanEstimator(cfg, scenario.geometry)
+    t, obs = scenario.frames.t[:60], scenario.frames.observed[:60]
+    batch = k.run(t, obs)
+    k.reset()
+    assert np.array_equal(batch, np.array([k.step(a, b) for a, b in zip(t, obs)]))
+
+
+def test_config_round_trips_through_toml(tmp_path):
+    cfg = replace(KalmanConfig(), process=tuple(range(1, 8)), saturation="drop", provenance=(("run", "x"),))
+    path = tmp_path / "k.toml"
+    save_kalman_config(cfg, path, header="a test")
+    assert load_kalman_config(path) == cfg
+    assert 'family = "kalman"' in dumps_kalman_config(cfg)
+
+
+@pytest.mark.parametrize("edit,key", [
+    (lambda d: d["kalman"]["process"].__setitem__(3, 0.0), "process"),
+    (lambda d: d["kalman"]["measurement"].__setitem__(0, -1.0), "measurement"),
+    (lambda d: d["kalman"].__setitem__("init_rate", 0), "init_rate"),
+    (lambda d: d["kalman"].__setitem__("state", "jerks"), "state"),
+    (lambda d: d["kalman"].__setitem__("gain", 1.0), "gain"),
+    (lambda d: d.__setitem__("family", "climber"), "family"),
+])
+def test_bad_configs_name_the_file_and_key(edit, key):
+    data = KalmanConfig().to_dict()
+    edit(data)
+    with pytest.raises(ConfigError, match=rf"my\.toml: .*{key}"):
+        KalmanConfig.from_dict(data, "my.toml")
+
+
+def test_genes_are_positive_log_ranges_of_real_parameters():
+    cfg = KalmanConfig()
+    genes = {name: float(np.sqrt(lo * hi)) for name, lo, hi in KALMAN_GENES}
+    assert all(0 < lo < hi for _, lo, hi in KALMAN_GENES)
+    out = cfg.with_genes(genes)
+    assert out.process[6] == genes["process_a7"] and out.measurement[2] == genes["measurement_hand"]
+    with pytest.raises(ConfigError):
+        cfg.with_genes({"nonsense": 1.0})
