@@ -1,7 +1,8 @@
 """Benchmark: frames per second of the compiled estimator kernel and of the reference
-estimator in the same run, with their ratio; and of the simulator.
+estimator in the same run, with their ratio; of the kalman family's filter (compiled, one
+core, on the same scenario); and of the simulator.
 
-    python bench/estimator.py [--duration 60] [--reference-frames 120] [--config TOML]
+    python bench/estimator.py [--duration 60] [--reference-frames 120] [--config TOML] [--kalman TOML]
 
 The kernel runs on one core (numba, compiled before timing); the reference runs on the
 first --reference-frames frames of the same scenario (it is slow). Each rate is the best of
@@ -16,6 +17,7 @@ import time
 import numpy as np
 
 from evo.estimator import Estimator, EstimatorConfig, load_config
+from evo.estimator.kalman import KalmanConfig, KalmanEstimator, load_kalman_config
 from evo.fitness.scenario import NoiseSpec, ScenarioSpec, simulate
 
 
@@ -34,6 +36,7 @@ def main() -> None:
     ap.add_argument("--regime", default="all")
     ap.add_argument("--reference-frames", type=int, default=120, help="frames for the reference (default 120)")
     ap.add_argument("--config", help="estimator config TOML (default: the thesis's initial hand-set config)")
+    ap.add_argument("--kalman", help="kalman config TOML (default: KalmanConfig())")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sim-seconds", type=float, default=30000.0, help="scenario seconds for the simulator rate")
     args = ap.parse_args()
@@ -50,6 +53,11 @@ def main() -> None:
     r_rate = best_rate(lambda: ref.run(t[:n], obs[:n]), n, 1)
     same = np.abs(ref.run(t[:n], obs[:n]) - kernel.run(t[:n], obs[:n])).max()
 
+    kcfg = load_kalman_config(args.kalman) if args.kalman else KalmanConfig()
+    kf = KalmanEstimator(kcfg, sc.geometry)
+    kf.run(t[:3], obs[:3])  # compile (or load the cache) before timing
+    kf_rate = best_rate(lambda: kf.run(t, obs), len(t), args.repeats)
+
     simulate(ScenarioSpec(duration=1.0))
     sim_rates = {}
     for label, noise in (("8-bit counts only", NoiseSpec()), ("+ idle noise 0.7 counts", NoiseSpec(idle_noise=0.7))):
@@ -63,6 +71,8 @@ def main() -> None:
     print(f"kernel     {k_rate:12,.0f} frames/s   ({len(t)} frames, {args.regime}, one core)")
     print(f"reference  {r_rate:12,.1f} frames/s   ({n} frames)")
     print(f"ratio      {k_rate / r_rate:12,.0f} x      (largest angle difference on the shared frames: {same:.1e} rad)")
+    print(f"kalman     {kf_rate:12,.0f} frames/s   ({len(t)} frames, {kcfg.state} state, "
+          f"{kcfg.iterations} iteration(s), one core; {kf_rate / k_rate:.2f} x the kernel)")
     for label, rate in sim_rates.items():
         print(f"simulator  {rate:12,.0f} frames/s   ({s_frames} frames, {label})")
 

@@ -4,8 +4,8 @@ named scenario sets (the measurements behind docs/model.md "Kalman family").
     python bench/kalman_eval.py --kalman runs/kalman/fast.toml --climber runs/fast/best_export.toml \
         --sets heldout/fast,mocap
 
-Each line: set/regime, estimator, end-point MAE raw and aligned, heading error (deg),
-covariance repairs. Nothing is asserted: read the numbers.
+Each line: set/regime, estimator, end-point MAE raw, aligned per frame and aligned by one
+constant turn per stream, heading error (deg), covariance repairs. Nothing is asserted: read the numbers.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 
 from evo.estimator import Estimator, load_config
 from evo.estimator.kalman import KalmanConfig, KalmanEstimator, load_kalman_config
-from evo.fitness.aligned import AlignedSums, aligned_error_sums
+from evo.fitness.aligned import AlignedSums, aligned_error_sums, constant_heading_mae
 from evo.fitness.metrics import ErrorSums, QUANTITIES, error_sums
 from evo.fitness.scenario import Scenario
 from evo.fitness.scenarios import scenario_set
@@ -38,16 +38,18 @@ def score(estimator_of, scenarios: Sequence[Scenario]) -> dict[str, float]:
     """Pooled raw and aligned end-point MAE, heading error and repairs of an estimator factory."""
     raw = ErrorSums(np.zeros(len(QUANTITIES)), np.zeros(len(QUANTITIES)), 0)
     al = AlignedSums.zero()
-    repairs = 0
+    repairs, const, frames = 0, 0.0, 0
     for sc in scenarios:
         est = estimator_of(sc.geometry)
         angles = est.run(sc.frames.t, sc.frames.observed)
         raw = raw + error_sums(sc.frames.angles, angles, sc.geometry)
         al = al + aligned_error_sums(sc.frames.angles, angles, sc.geometry)
         repairs += getattr(est, "repairs", 0)
+        const += constant_heading_mae(sc.frames.angles, angles, sc.geometry) * len(angles)
+        frames += len(angles)
     return {"raw": raw.value("positions", "mae"), "aligned": al.value("aligned_positions", "mae"),
             "heading": al.value("heading", "mae"), "tip": raw.value("tip", "mae"),
-            "aligned_tip": al.value("aligned_tip", "mae"), "repairs": repairs}
+            "aligned_tip": al.value("aligned_tip", "mae"), "constant": const / frames, "repairs": repairs}
 
 
 def kalman(config: KalmanConfig):
@@ -72,7 +74,7 @@ def main() -> None:
         for name, factory in ests.items():
             r = score(factory, scs)
             print(f"{where:15s} {name:40s} raw {r['raw']:.4f}  aligned {r['aligned']:.4f}  "
-                  f"heading {r['heading']:5.1f} deg  repairs {r['repairs']}", flush=True)
+                  f"one turn per stream {r['constant']:.4f}  heading {r['heading']:5.1f} deg  repairs {r['repairs']}", flush=True)
 
 
 if __name__ == "__main__":
