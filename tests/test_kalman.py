@@ -100,14 +100,36 @@ def test_right_arm_is_the_mirrored_left_arm(scenario):
     assert np.allclose(left, right, atol=1e-9)
 
 
-@pytest.mark.parametrize("state,iterations,start", [("rates", 1, "middle"), ("accelerations", 3, "static")])
-def test_variants_run_and_stream(scenario, state, iterations, start):
-    cfg = replace(KalmanConfig(), state=state, iterations=iterations, start=start)
+@pytest.mark.parametrize("state,iterations,start,candidates,bias", [
+    ("rates", 1, "middle", False, False), ("accelerations", 3, "static", False, False),
+    ("accelerations", 2, "static", True, False), ("rates", 2, "static", True, True),
+])
+def test_variants_run_and_stream(scenario, state, iterations, start, candidates, bias):
+    cfg = replace(KalmanConfig(), state=state, iterations=iterations, start=start, candidates=candidates, bias=bias)
     k = KalmanEstimator(cfg, scenario.geometry)
     t, obs = scenario.frames.t[:60], scenario.frames.observed[:60]
     batch = k.run(t, obs)
     k.reset()
     assert np.array_equal(batch, np.array([k.step(a, b) for a, b in zip(t, obs)]))
+    assert np.isfinite(batch).all() and k.repairs == 0
+
+
+def test_a_good_candidate_start_wins_the_map_cost(scenario):
+    # the kernel keeps the update start of lower MAP cost: handed the true angles as
+    # candidates, a filter started far off gets closer (the prior still pulls: measured
+    # 0.28 m against 0.45 m without)
+    from evo.estimator.kalman.filter import run_filter
+    t, obs, truth = scenario.frames.t[:120], scenario.frames.observed[:120], scenario.frames.angles[:120]
+    k = KalmanEstimator(replace(KalmanConfig(), start="middle", init_angle=3.0), scenario.geometry)
+    errs = []
+    for use in (False, True):
+        k.reset()
+        k._start(float(t[0]), obs[0])
+        out = np.empty((len(t), 7))
+        run_filter(t, obs, k._x, k._p, k._mem, k._q, k._r, k._nd, 2, 2, -39.0, 38.9, True, k._lower,
+                   k._upper, False, k._arm, truth, use, 1.0, out)
+        errs.append(error_sums(truth, out, scenario.geometry).value("positions", "mae"))
+    assert errs[1] < 0.75 * errs[0]
 
 
 def test_config_round_trips_through_toml(tmp_path):

@@ -16,6 +16,11 @@ TOML form (a top-level ``family = "kalman"`` names the family; ``[provenance]`` 
     saturation = "onesided"   # or "drop", "keep"
     start = "static"          # or "middle"
     clamp = true
+    candidates = false        # also try the climber's static solution as a start
+    candidate_prior = 1.0     # weight of the prior in choosing between the starts
+    bias = false              # nine reading-bias states (zero offsets)
+    bias_init = 0.4
+    bias_walk = 0.01
 
 Every deviation must be a positive number; errors name the file and the key.
 """
@@ -78,6 +83,11 @@ SCHEMA: dict[str, dict[str, Any]] = {
         "saturation": _choice(SATURATIONS),
         "start": _choice(STARTS),
         "clamp": check_bool,
+        "candidates": (check_bool, False),
+        "candidate_prior": (number_in(0.0, 1.0), False),
+        "bias": (check_bool, False),
+        "bias_init": (_deviation, False),
+        "bias_walk": (_deviation, False),
     },
 }
 
@@ -99,6 +109,13 @@ class KalmanConfig:
         start: "static" (the climber's static solution of the first frame) or "middle"
             (the middle of the joint limits).
         clamp: keep the angles inside the joint limits.
+        candidates: also start each frame's update from the climber's static solution (a
+            stream of its own) and keep whichever start ends at the lower cost.
+        candidate_prior: the weight of the prior's part in that cost (1: the MAP cost; 0: the
+            readings' misfit alone, which lets a diverged, over-confident filter recover).
+        bias: nine more states, one reading bias per sensor axis (a unit's zero offset).
+        bias_init: the biases' start deviation (m/s²; ±2 counts uniform is about 0.35).
+        bias_walk: the biases' random-walk deviation (m/s² per √s).
     """
 
     process: tuple[float, ...] = (120.0, 120.0, 120.0, 120.0, 120.0, 120.0, 120.0)
@@ -111,6 +128,11 @@ class KalmanConfig:
     saturation: Literal["onesided", "drop", "keep"] = "onesided"
     start: Literal["static", "middle"] = "static"
     clamp: bool = True
+    candidates: bool = False
+    candidate_prior: float = 1.0
+    bias: bool = False
+    bias_init: float = 0.4
+    bias_walk: float = 0.01
     provenance: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
@@ -151,7 +173,7 @@ class KalmanConfig:
                 process[int(name[len("process_a"):]) - 1] = value
             elif name.startswith("measurement_"):
                 measurement[SENSORS.index(name[len("measurement_"):])] = value
-            elif name in ("init_angle", "init_rate", "init_accel"):
+            elif name in ("init_angle", "init_rate", "init_accel", "bias_init", "bias_walk"):
                 scalars[name] = value
             else:
                 raise ConfigError(f"unknown kalman gene {name!r}")
@@ -162,7 +184,8 @@ class KalmanConfig:
 def _body(c: KalmanConfig) -> dict[str, Any]:
     return {"process": list(c.process), "measurement": list(c.measurement), "init_angle": c.init_angle,
             "init_rate": c.init_rate, "init_accel": c.init_accel, "state": c.state,
-            "iterations": c.iterations, "saturation": c.saturation, "start": c.start, "clamp": c.clamp}
+            "iterations": c.iterations, "saturation": c.saturation, "start": c.start, "clamp": c.clamp,
+            "candidates": c.candidates, "candidate_prior": c.candidate_prior, "bias": c.bias, "bias_init": c.bias_init, "bias_walk": c.bias_walk}
 
 
 SENSORS: tuple[str, ...] = ("upper", "fore", "hand")

@@ -2,8 +2,9 @@
 
 An iterated extended Kalman filter (Gauss–Newton form; one iteration is the plain EKF)
 on the seven angles and their rates (``nd = 2``) or rates and accelerations (``nd = 3``),
-state laid out by derivative: x[d·7 + j]. Process model: white noise on the highest
-derivative, per joint j of spectral density ``q[j]`` (a discrete Wiener process). The
+state laid out by derivative: x[d·7 + j], optionally followed by nine reading biases (one
+per sensor axis, m/s²: a unit's zero offset) that add to the modelled readings. Process model: white noise on the highest
+derivative, per joint j of deviation ``q[j]`` (a discrete Wiener process); the biases walk with ``q[7]``. The
 measurement is the nine readings through :func:`evo.estimator.kalman.model.readings`
 (the simulator's exact sensor model); its Jacobian by central differences (exact for the
 rates and accelerations, in which the readings are quadratic and linear).
@@ -20,6 +21,7 @@ added until it is (a "repair", counted); a non-finite state restarts from the pr
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numba
 import numpy as np
@@ -107,6 +109,10 @@ def _measure(x, nd, arm, scratch, h):
     else:
         dda = np.zeros(7)
     readings(a, da, dda, arm, scratch, h.reshape(3, 3))
+    nb = 7 * nd
+    if x.shape[0] > nb:  # per-axis reading biases (zero offsets) follow the motion states
+        for r in range(9):
+            h[r] += x[nb + r]
 
 
 @_jit
@@ -161,6 +167,8 @@ def _predict(x, p, dt, q, nd, f, tmp):
             p[j, 7 + j] += s * dt * dt / 2.0
             p[7 + j, j] += s * dt * dt / 2.0
             p[7 + j, 7 + j] += s * dt
+    for i in range(7 * nd, n):  # bias states: a slow random walk of deviation q[7] per √s
+        p[i, i] += q[7] * q[7] * dt
 
 
 @_jit
@@ -179,82 +187,124 @@ def _clamp(x, nd, lower, upper):
 
 
 @_jit
+def _update(xp, xstart, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w, prior_weight):
+    """Iterated update from the linearisation point xstart: writes the estimate into xi and
+    leaves the last Jacobian (hj), transposed gain (kt) and used rows (use); returns
+    the MAP cost (xi - xp)ᵀ P⁻¹ (xi - xp) + Σ (z - h(xi))² / r² (P's factor in lo_n)."""
+    n = xp.shape[0]
+    lo_n, hj, pht, sm, lo9, kt, xs, hp, hm, h, xi, yv, use, scratch = w  # locals: no tuple access in loops
+    xi[:] = xstart
+    for it in range(iterations):
+        _measure(xi, nd, arm, scratch, h)
+        _jacobian(xi, nd, arm, scratch, hj, xs, hp, hm)
+        for r in range(9):
+            zi = zraw[r]
+            sat_high = zi >= sat_hi
+            sat_low = zi <= sat_lo
+            if mirror and r % 3 == 1:
+                sat_high, sat_low = sat_low, sat_high
+            use[r] = True
+            if sat_high or sat_low:
+                if sat_mode == SAT_DROP:
+                    use[r] = False
+                elif sat_mode == SAT_ONESIDED:
+                    if (sat_high and h[r] >= z[r]) or (sat_low and h[r] <= z[r]):
+                        use[r] = False
+            if not use[r]:
+                for c in range(n):
+                    hj[r, c] = 0.0
+        pht[:, :] = p @ hj.T
+        sm[:, :] = hj @ pht
+        for r in range(9):
+            sm[r, r] += r_dev[r // 3] ** 2 if use[r] else 1.0
+        if not _cholesky(sm, lo9):
+            for r in range(9):
+                sm[r, r] += 1e-9
+            _cholesky(sm, lo9)
+        kt[:, :] = pht.T
+        _chol_solve(lo9, kt)  # kt = S⁻¹ H P, the transposed gain
+        # innovation of the linearisation at xi: z - h(xi) - H (xp - xi)
+        for r in range(9):
+            y = 0.0
+            if use[r]:
+                y = z[r] - h[r]
+                for cc in range(n):
+                    y -= hj[r, cc] * (xp[cc] - xi[cc])
+            yv[r] = y
+        for c in range(n):
+            acc = 0.0
+            for r in range(9):
+                acc += kt[r, c] * yv[r]
+            xs[c] = xp[c] + acc
+        xi[:] = xs
+    _measure(xi, nd, arm, scratch, h)
+    cost = 0.0
+    for r in range(9):
+        if use[r]:
+            e = (z[r] - h[r]) / r_dev[r // 3]
+            cost += e * e
+    prior = 0.0
+    for i in range(n):  # forward substitution: |L⁻¹ (xi - xp)|²
+        v = xi[i] - xp[i]
+        for j in range(i):
+            v -= lo_n[i, j] * xs[j]
+        xs[i] = v / lo_n[i, i]
+        prior += xs[i] * xs[i]
+    return cost + prior_weight * prior
+
+
+#: Scratch arrays of one filter call (a namedtuple: numba passes it by reference, and caches it).
+Work = namedtuple("Work", "lo_n hj pht s lo9 kt xs hp hm h xi y use scratch")
+
+
+@_jit
+def _work(n):
+    return Work(np.zeros((n, n)), np.zeros((9, n)), np.zeros((n, 9)), np.zeros((9, 9)), np.zeros((9, 9)),
+                np.zeros((9, n)), np.zeros(n), np.zeros(9), np.zeros(9), np.zeros(9), np.zeros(n), np.zeros(9),
+                np.zeros(9, dtype=np.bool_), np.zeros((3, 3, 3)))
+
+
+@_jit
 def run_filter(t, z_all, x, p, mem, q, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi,
-               clamp, lower, upper, mirror, arm, out):
+               clamp, lower, upper, mirror, arm, candidates, use_candidates, prior_weight, out):
     """Filter frames t (N,), readings z_all (N, 3, 3) from state x (n,), covariance p (n, n)
     and memory mem (last t, frames, repairs); writes angles out (N, 7) and updates x, p, mem.
-    The first frame ever (mem[M_N] == 0) is an update of the given start, without a prediction."""
+    The first frame ever (mem[M_N] == 0) is an update of the given start, without a prediction.
+    With ``use_candidates``, each frame's update is also started from candidates[k] (angles;
+    rates and accelerations from the prediction) and the start of lower cost is kept: the
+    data misfit Σ (z - h)²/r² plus ``prior_weight`` times the prior's (1: the MAP cost)."""
     n = x.shape[0]
-    scratch = np.zeros((3, 3, 3))
+    w = _work(n)
+    lo_n, hj, kt, xi, use = w.lo_n, w.hj, w.kt, w.xi, w.use
     f = np.zeros((n, n))
     tmp = np.zeros((n, n))
-    lo_n = np.zeros((n, n))
-    hj = np.zeros((9, n))
-    xs = np.zeros(n)
-    hp = np.zeros(9)
-    hm = np.zeros(9)
-    h = np.zeros(9)
-    z = np.zeros(9)
-    use = np.zeros(9, dtype=np.bool_)
-    xp = np.zeros(n)
-    xi = np.zeros(n)
-    pht = np.zeros((n, 9))
-    s = np.zeros((9, 9))
-    lo9 = np.zeros((9, 9))
-    kt = np.zeros((9, n))
     ikh = np.zeros((n, n))
+    z = np.zeros(9)
+    zraw = np.zeros(9)
+    xp = np.zeros(n)
+    xc = np.zeros(n)
     for k in range(t.shape[0]):
         for i in range(3):
             for c in range(3):
                 v = z_all[k, i, c]
+                zraw[3 * i + c] = v
                 z[3 * i + c] = -v if (mirror and c == 1) else v
         if mem[M_N] > 0:
             _predict(x, p, t[k] - mem[M_T], q, nd, f, tmp)
-            if _make_pd(p, lo_n, 1e-12):
-                mem[M_REPAIRS] += 1
+        if _make_pd(p, lo_n, 1e-12):
+            mem[M_REPAIRS] += 1
+            _cholesky(p, lo_n)
         xp[:] = x
-        xi[:] = x
-        for it in range(iterations):
-            _measure(xi, nd, arm, scratch, h)
-            _jacobian(xi, nd, arm, scratch, hj, xs, hp, hm)
-            for r in range(9):
-                zi = z_all[k, r // 3, r % 3]
-                sat_high = zi >= sat_hi
-                sat_low = zi <= sat_lo
-                if mirror and r % 3 == 1:
-                    sat_high, sat_low = sat_low, sat_high
-                use[r] = True
-                if sat_high or sat_low:
-                    if sat_mode == SAT_DROP:
-                        use[r] = False
-                    elif sat_mode == SAT_ONESIDED:
-                        if (sat_high and h[r] >= z[r]) or (sat_low and h[r] <= z[r]):
-                            use[r] = False
-            # innovation of the linearisation at xi: z - h(xi) - H (xp - xi)
-            for r in range(9):
-                if not use[r]:
-                    for c in range(n):
-                        hj[r, c] = 0.0
-            pht[:, :] = p @ hj.T
-            s[:, :] = hj @ pht
-            for r in range(9):
-                s[r, r] += r_dev[r // 3] ** 2 if use[r] else 1.0
-            if not _cholesky(s, lo9):
-                for r in range(9):
-                    s[r, r] += 1e-9
-                _cholesky(s, lo9)
-            kt[:, :] = pht.T
-            _chol_solve(lo9, kt)  # kt = S⁻¹ H P, the transposed gain
-            for c in range(n):
-                acc = 0.0
-                for r in range(9):
-                    if use[r]:
-                        y = z[r] - h[r]
-                        for cc in range(n):
-                            y -= hj[r, cc] * (xp[cc] - xi[cc])
-                        acc += kt[r, c] * y
-                xs[c] = xp[c] + acc
-            xi[:] = xs
+        if use_candidates:
+            xc[:] = xp
+            for j in range(7):
+                xc[j] = candidates[k, j]
+            cost_c = _update(xp, xc, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w, prior_weight)
+            cost_p = _update(xp, xp, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w, prior_weight)
+            if cost_c < cost_p:
+                _update(xp, xc, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w, prior_weight)
+        else:
+            _update(xp, xp, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w, prior_weight)
         # Joseph form with the last linearisation: (I - K H) P (I - K H)ᵀ + K R Kᵀ
         ikh[:, :] = -(kt.T @ hj)
         for i in range(n):

@@ -1,0 +1,57 @@
+"""What each structural choice of the kalman filter does, at a tuned config's deviations:
+start (static / middle), clamping, saturation handling, iterations, and (with its own
+deviations file) the state without accelerations. The measurement behind docs/model.md
+"Kalman family".
+
+    python bench/kalman_variants.py runs/kalman/fast.toml --regime fast [--rates runs/kalman/fast-rates.toml]
+
+Scored on training seeds the tuning never saw (train scenarios 3..5 of 30 s) and on the
+held-out set. Each line: variant, raw and aligned end-point MAE, heading error, repairs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from kalman_eval import kalman, scenarios_of, score  # noqa: E402
+
+from evo.estimator.kalman import load_kalman_config  # noqa: E402
+from evo.fitness.scenarios import scenario_set  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("config")
+    ap.add_argument("--regime", required=True)
+    ap.add_argument("--rates", help="a tuned config with state = rates")
+    ap.add_argument("--sets", default="train,heldout")
+    args = ap.parse_args()
+    base = load_kalman_config(args.config)
+    variants = {
+        "tuned": base,
+        "start middle": replace(base, start="middle"),
+        "no clamp": replace(base, clamp=False),
+        "saturation drop": replace(base, saturation="drop"),
+        "saturation keep": replace(base, saturation="keep"),
+        "iterations 1 (EKF)": replace(base, iterations=1),
+        "iterations 3": replace(base, iterations=3),
+    }
+    if args.rates:
+        variants["state rates (own tuning)"] = load_kalman_config(args.rates)
+    for name in args.sets.split(","):
+        if name == "train":
+            scs = [s.simulate() for s in scenario_set("train", args.regime, count=6, duration=30)[3:]]
+        else:
+            scs = scenarios_of(f"{name}/{args.regime}")
+        for label, cfg in variants.items():
+            r = score(kalman(cfg), scs)
+            print(f"{name}/{args.regime:7s} {label:26s} raw {r['raw']:.4f}  aligned {r['aligned']:.4f}  "
+                  f"heading {r['heading']:5.1f} deg  repairs {r['repairs']}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
