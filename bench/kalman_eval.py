@@ -2,7 +2,7 @@
 named scenario sets (the measurements behind docs/model.md "Kalman family").
 
     python bench/kalman_eval.py --kalman runs/kalman/fast.toml --climber runs/fast/best_export.toml \
-        --sets heldout/fast,mocap
+        --sets heldout/fast,mocap,sweep
 
 Each line: set/regime, estimator, end-point MAE raw, aligned per frame and aligned by one
 constant turn per stream, heading error (deg), covariance repairs. Nothing is asserted: read the numbers.
@@ -71,6 +71,14 @@ def main() -> None:
     ests.update({p: climber(p) for p in args.climber})
     for where in args.sets.split(","):
         scs = scenarios_of(where)
+        if where == "sweep":  # one line per movement time
+            for g in dict.fromkeys(sc.spec.group for sc in scs):
+                part = [sc for sc in scs if sc.spec.group == g]
+                for name, factory in ests.items():
+                    r = score(factory, part)
+                    print(f"sweep/{g:9s} {name:40s} raw {r['raw']:.4f}  aligned {r['aligned']:.4f}  "
+                          f"heading {r['heading']:5.1f} deg", flush=True)
+            continue
         for name, factory in ests.items():
             r = score(factory, scs)
             print(f"{where:15s} {name:40s} raw {r['raw']:.4f}  aligned {r['aligned']:.4f}  "

@@ -12,7 +12,7 @@ TOML form (a top-level ``family = "kalman"`` names the family; ``[provenance]`` 
     init_rate = 1.0
     init_accel = 10.0
     state = "accelerations"   # or "rates"
-    iterations = 2            # 1: extended filter; more: iterated
+    iterations = 3            # 1: extended filter; more: iterated
     saturation = "onesided"   # or "drop", "keep"
     start = "static"          # or "middle"
     clamp = true
@@ -35,6 +35,7 @@ from typing import Any, Literal
 import tomli_w
 
 from evo.atomic import atomic_write_text
+from evo.estimator.config import _inline_arrays  # the climber's configs' layout: a list on one line
 from evo.errors import ConfigError
 from evo.schema import check_bool, check_sections, first_item_error, number_in
 
@@ -94,7 +95,8 @@ SCHEMA: dict[str, dict[str, Any]] = {
 
 @dataclass(frozen=True)
 class KalmanConfig:
-    """The filter's settings (defaults: tuned on train/all, see docs/model.md "Kalman family").
+    """The filter's settings (default deviations: ``runs/kalman/medium.toml``, tuned on
+    train/medium, to three digits; see docs/model.md "Kalman family").
 
     Attributes:
         process: per joint a1..a7, the deviation of the white noise driving the state's
@@ -118,13 +120,13 @@ class KalmanConfig:
         bias_walk: the biases' random-walk deviation (m/s² per √s).
     """
 
-    process: tuple[float, ...] = (120.0, 120.0, 120.0, 120.0, 120.0, 120.0, 120.0)
-    measurement: tuple[float, ...] = (1.0, 1.0, 1.0)
-    init_angle: float = 0.3
+    process: tuple[float, ...] = (338.0, 32.4, 31.1, 44.7, 23.5, 13.7, 13.8)
+    measurement: tuple[float, ...] = (1.34, 0.827, 2.96)
+    init_angle: float = 0.301
     init_rate: float = 1.0
     init_accel: float = 10.0
     state: Literal["accelerations", "rates"] = "accelerations"
-    iterations: int = 2
+    iterations: int = 3
     saturation: Literal["onesided", "drop", "keep"] = "onesided"
     start: Literal["static", "middle"] = "static"
     clamp: bool = True
@@ -213,7 +215,7 @@ def load_kalman_config(path: Path | str) -> KalmanConfig:
 
 
 def dumps_kalman_config(config: KalmanConfig, header: str = "") -> str:
-    body = tomli_w.dumps(config.to_dict(), multiline_strings=False)
+    body = _inline_arrays(tomli_w.dumps(config.to_dict()))
     if header:
         body = "".join(f"# {line}\n" for line in header.splitlines()) + "\n" + body
     return body
