@@ -64,6 +64,7 @@ def main() -> None:
         "saturation drop": replace(base, saturation="drop"),
         "saturation keep": replace(base, saturation="keep"),
         "iterations 1 (EKF)": replace(base, iterations=1),
+        "iterations 2": replace(base, iterations=2),
         "iterations 3": replace(base, iterations=3),
         "static candidates": replace(base, candidates=True),
         "reading-bias states": replace(base, bias=True),
