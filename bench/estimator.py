@@ -57,6 +57,11 @@ def main() -> None:
     kf = KalmanEstimator(kcfg, sc.geometry)
     kf.run(t[:3], obs[:3])  # compile (or load the cache) before timing
     kf_rate = best_rate(lambda: kf.run(t, obs), len(t), args.repeats)
+    kref = None
+    if not (kcfg.candidates or kcfg.bias):  # the plain filter has neither
+        from evo.estimator.kalman import reference as kalman_reference
+        kn = min(args.reference_frames, len(t))
+        kref = best_rate(lambda: kalman_reference.estimate(t[:kn], obs[:kn], kcfg, sc.geometry), kn, 1)
 
     simulate(ScenarioSpec(duration=1.0))
     sim_rates = {}
@@ -73,6 +78,8 @@ def main() -> None:
     print(f"ratio      {k_rate / r_rate:12,.0f} x      (largest angle difference on the shared frames: {same:.1e} rad)")
     print(f"kalman     {kf_rate:12,.0f} frames/s   ({len(t)} frames, {kcfg.state} state, "
           f"{kcfg.iterations} iteration(s), one core; {kf_rate / k_rate:.2f} x the kernel)")
+    if kref is not None:
+        print(f"kalman ref {kref:12,.1f} frames/s   ({kn} frames, plain numpy; ratio {kf_rate / kref:,.0f} x)")
     for label, rate in sim_rates.items():
         print(f"simulator  {rate:12,.0f} frames/s   ({s_frames} frames, {label})")
 

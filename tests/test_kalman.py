@@ -163,3 +163,21 @@ def test_genes_are_positive_log_ranges_of_real_parameters():
     assert out.process[6] == genes["process_a7"] and out.measurement[2] == genes["measurement_hand"]
     with pytest.raises(ConfigError):
         cfg.with_genes({"nonsense": 1.0})
+
+
+@pytest.mark.parametrize("side,changes,frames,tol", [
+    ("left", {}, 20, 1e-6),
+    ("right", {"state": "rates", "iterations": 1, "saturation": "drop"}, 5, 1e-7),
+])
+def test_compiled_filter_equals_the_plain_reference(scenario, side, changes, frames, tol):
+    # equal to rounding at the start; the filter's chaos grows the rounding differences later
+    from evo.estimator.kalman import reference
+    geometry = replace(scenario.geometry, side=side)
+    obs = scenario.frames.observed[:frames].copy()
+    if side == "right":
+        obs[..., 1] *= -1.0
+    cfg = replace(KalmanConfig(), **changes)
+    t = scenario.frames.t[:frames]
+    got = KalmanEstimator(cfg, geometry).run(t, obs)
+    assert np.abs(got - reference.estimate(t, obs, cfg, geometry)).max() < tol
+    assert np.abs(got - got[0]).max() > 0.01  # it moved: the comparison is not of constants

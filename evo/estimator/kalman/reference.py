@@ -1,0 +1,121 @@
+"""A plain (numpy) implementation of the kalman filter, for checking the compiled loop and
+as the benchmark's reference (thesis: "Future work"; issue 11).
+
+Same algorithm as :mod:`evo.estimator.kalman.filter`, written the obvious way: the
+measurement through :func:`evo.arm.kinematics.sensor_readings` (the simulator's own code),
+dense matrices, ``numpy.linalg``. Without static candidates and bias states. Its angles equal
+the kernel's to rounding on short streams; on long ones the filter's chaos (docs/model.md)
+lets rounding differences grow, so compare the first frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from evo.arm.geometry import ArmGeometry
+from evo.arm.kinematics import sensor_readings
+from evo.estimator.kalman.config import KalmanConfig
+from evo.estimator.kalman.estimator import SAT_HIGH, SAT_LOW, KalmanEstimator
+
+
+def _h(x: np.ndarray, nd: int, geometry: ArmGeometry) -> np.ndarray:
+    a, da = x[:7], x[7:14]
+    dda = x[14:21] if nd == 3 else np.zeros(7)
+    # a right arm's readings were mirrored into the left arm's space
+    return sensor_readings(a, da, dda, replace(geometry.nominal(), side="left"))[0].ravel()
+
+
+def _jacobian(x: np.ndarray, nd: int, geometry: ArmGeometry) -> np.ndarray:
+    cols = []
+    for c in range(len(x)):
+        step = 1e-6 if c < 7 else 1e-3 * (1.0 + abs(x[c]))
+        e = np.zeros(len(x))
+        e[c] = step
+        cols.append((_h(x + e, nd, geometry) - _h(x - e, nd, geometry)) / (2 * step))
+    return np.stack(cols, axis=1)
+
+
+def _transition(dt: float, q: np.ndarray, nd: int) -> tuple[np.ndarray, np.ndarray]:
+    if nd == 3:
+        f1 = np.array([[1, dt, dt * dt / 2], [0, 1, dt], [0, 0, 1]])
+        q1 = np.array([[dt ** 5 / 20, dt ** 4 / 8, dt ** 3 / 6], [dt ** 4 / 8, dt ** 3 / 3, dt ** 2 / 2],
+                       [dt ** 3 / 6, dt ** 2 / 2, dt]])
+    else:
+        f1 = np.array([[1, dt], [0, 1]])
+        q1 = np.array([[dt ** 3 / 3, dt ** 2 / 2], [dt ** 2 / 2, dt]])
+    # state by derivative (x[d*7 + j]): kron(block, I7) puts joint j's block on d*7 + j
+    return np.kron(f1, np.eye(7)), np.kron(q1, np.diag(q[:7] ** 2))
+
+
+def _make_pd(p: np.ndarray) -> tuple[np.ndarray, bool]:
+    p = 0.5 * (p + p.T)
+    try:
+        np.linalg.cholesky(p)
+        return p, False
+    except np.linalg.LinAlgError:
+        lam = 1e-12
+        for _ in range(60):
+            p = p + lam * np.eye(len(p))
+            try:
+                np.linalg.cholesky(p)
+                return p, True
+            except np.linalg.LinAlgError:
+                lam *= 4.0
+        return np.eye(len(p)), True
+
+
+def estimate(t: np.ndarray, readings: np.ndarray, config: KalmanConfig, geometry: ArmGeometry) -> np.ndarray:
+    """Angles (N, 7) of the filter on a whole stream, plainly."""
+    if config.candidates or config.bias:
+        raise ValueError("the reference filter has no static candidates and no bias states")
+    k = KalmanEstimator(config, geometry)  # only for its start (the static solution) and limits
+    nd = 3 if config.state == "accelerations" else 2
+    q, r = np.array(config.process, float), np.array(config.measurement, float)
+    rr = np.repeat(r ** 2, 3)
+    lower, upper = k._lower, k._upper
+    mirror = geometry.side == "right"
+    k._start(float(t[0]), np.asarray(readings[0], float))
+    x, p = k._x.copy(), k._p.copy()
+    out = np.empty((len(t), 7))
+    for i in range(len(t)):
+        zraw = np.asarray(readings[i], float).ravel()
+        z = zraw.copy()
+        if mirror:
+            z[1::3] *= -1.0
+        if i > 0:
+            f, qd = _transition(t[i] - t[i - 1], q, nd)
+            x, p = f @ x, f @ p @ f.T + qd
+        p, _ = _make_pd(p)
+        xp, xi = x.copy(), x.copy()
+        for _ in range(config.iterations):
+            h, hj = _h(xi, nd, geometry), _jacobian(xi, nd, geometry)
+            high, low = zraw >= SAT_HIGH, zraw <= SAT_LOW
+            if mirror:
+                high[1::3], low[1::3] = low[1::3].copy(), high[1::3].copy()
+            use = np.ones(9, bool)
+            if config.saturation == "drop":
+                use &= ~(high | low)
+            elif config.saturation == "onesided":
+                use &= ~((high & (h >= z)) | (low & (h <= z)))
+            hj[~use] = 0.0
+            s = hj @ p @ hj.T + np.diag(np.where(use, rr, 1.0))
+            kt = np.linalg.solve(s, hj @ p)  # S⁻¹ H P: the transposed gain
+            y = np.where(use, z - h - hj @ (xp - xi), 0.0)
+            xi = xp + kt.T @ y
+        ikh = np.eye(len(x)) - kt.T @ hj
+        p = ikh @ p @ ikh.T + kt.T @ np.diag(np.where(use, rr, 0.0)) @ kt
+        x = xi if np.all(np.isfinite(xi)) else xp
+        p, _ = _make_pd(p)
+        if config.clamp:
+            for j in range(7):
+                d = [7 * k + j for k in range(1, nd)]  # joint j's rate (and acceleration)
+                if x[j] < lower[j]:
+                    x[j] = lower[j]
+                    x[d] = np.maximum(x[d], 0.0)  # nothing further out of the limit
+                elif x[j] > upper[j]:
+                    x[j] = upper[j]
+                    x[d] = np.minimum(x[d], 0.0)
+        out[i] = x[:7]
+    return out
