@@ -4,6 +4,7 @@ batch, causal, limits, saturation, covariance repair, config validation (issue 1
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -181,3 +182,20 @@ def test_compiled_filter_equals_the_plain_reference(scenario, side, changes, fra
     got = KalmanEstimator(cfg, geometry).run(t, obs)
     assert np.abs(got - reference.estimate(t, obs, cfg, geometry)).max() < tol
     assert np.abs(got - got[0]).max() > 0.01  # it moved: the comparison is not of constants
+
+
+def test_same_bits_in_another_process(scenario):
+    import hashlib
+    import subprocess
+    import sys
+
+    code = ("import hashlib; from evo.estimator.kalman import KalmanConfig, KalmanEstimator; "
+            "from evo.fitness.scenario import NoiseSpec, ScenarioSpec; "
+            "sc = ScenarioSpec(seed=11, regime='medium', duration=8.0, noise=NoiseSpec(idle_noise=0.7)).simulate(); "
+            "print(hashlib.sha256(KalmanEstimator(KalmanConfig(), sc.geometry)"
+            ".run(sc.frames.t, sc.frames.observed).tobytes()).hexdigest())")
+    root = Path(__file__).resolve().parent.parent  # -c puts the working folder first on sys.path
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=root).stdout.strip()
+    here = KalmanEstimator(KalmanConfig(), scenario.geometry).run(scenario.frames.t, scenario.frames.observed)
+    assert out == hashlib.sha256(here.tobytes()).hexdigest()
