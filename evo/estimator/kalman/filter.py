@@ -3,9 +3,9 @@
 An iterated extended Kalman filter (Gauss–Newton form; one iteration is the plain EKF)
 on the seven angles and their rates (``nd = 2``) or rates and accelerations (``nd = 3``),
 state laid out by derivative: x[d·7 + j], optionally followed by nine reading biases (one
-per sensor axis, m/s²: a unit's zero offset) that add to the modelled readings. Process model: white noise on the highest
-derivative, per joint j of deviation ``q[j]`` (a discrete Wiener process); the biases walk with ``q[7]``. The
-measurement is the nine readings through :func:`evo.estimator.kalman.model.readings`
+per sensor axis, m/s²: a unit's zero offset) that add to the modelled readings. Process
+model: white noise on the highest derivative, per joint j of deviation ``q[j]`` (a
+discrete Wiener process); the biases walk with ``q[7]``. The measurement is the nine readings through :func:`evo.estimator.kalman.model.readings`
 (the simulator's exact sensor model); its Jacobian by central differences (exact for the
 rates and accelerations, in which the readings are quadratic and linear).
 
@@ -26,6 +26,7 @@ from collections import namedtuple
 import numba
 import numpy as np
 
+from evo.estimator.kalman.linalg import cholesky, chol_solve, make_pd
 from evo.estimator.kalman.model import readings
 
 _jit = numba.njit(cache=True, nogil=True)
@@ -34,69 +35,6 @@ SAT_KEEP, SAT_DROP, SAT_ONESIDED = 0, 1, 2
 #: Memory slots: last frame time, frames seen, covariance repairs.
 M_T, M_N, M_REPAIRS = 0, 1, 2
 EPS_ANGLE = 1e-6
-
-
-@_jit
-def _cholesky(a, out):
-    """Lower Cholesky factor of a (n, n) into out; False when a is not positive definite."""
-    n = a.shape[0]
-    for i in range(n):
-        for j in range(i + 1):
-            s = a[i, j]
-            for k in range(j):
-                s -= out[i, k] * out[j, k]
-            if i == j:
-                if not s > 0.0:
-                    return False
-                out[i, i] = math.sqrt(s)
-            else:
-                out[i, j] = s / out[j, j]
-        for j in range(i + 1, n):
-            out[i, j] = 0.0
-    return True
-
-
-@_jit
-def _chol_solve(lo, b):
-    """Solve (L Lᵀ) x = b in place for each column of b (m, k)."""
-    m, k = b.shape
-    for c in range(k):
-        for i in range(m):
-            s = b[i, c]
-            for j in range(i):
-                s -= lo[i, j] * b[j, c]
-            b[i, c] = s / lo[i, i]
-        for i in range(m - 1, -1, -1):
-            s = b[i, c]
-            for j in range(i + 1, m):
-                s -= lo[j, i] * b[j, c]
-            b[i, c] = s / lo[i, i]
-
-
-@_jit
-def _make_pd(p, scratch, floor):
-    """Symmetrise p; add a growing multiple of I until it is positive definite. Returns
-    whether a repair was needed."""
-    n = p.shape[0]
-    for i in range(n):
-        for j in range(i):
-            v = 0.5 * (p[i, j] + p[j, i])
-            p[i, j] = v
-            p[j, i] = v
-    if _cholesky(p, scratch):
-        return False
-    lam = floor
-    for _ in range(60):
-        for i in range(n):
-            p[i, i] += lam
-        if _cholesky(p, scratch):
-            return True
-        lam *= 4.0
-    for i in range(n):  # nothing helped: start the covariance afresh
-        for j in range(n):
-            p[i, j] = 0.0
-        p[i, i] = 1.0
-    return True
 
 
 @_jit
@@ -217,12 +155,12 @@ def _update(xp, xstart, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat
         sm[:, :] = hj @ pht
         for r in range(9):
             sm[r, r] += r_dev[r // 3] ** 2 if use[r] else 1.0
-        if not _cholesky(sm, lo9):
+        if not cholesky(sm, lo9):
             for r in range(9):
                 sm[r, r] += 1e-9
-            _cholesky(sm, lo9)
+            cholesky(sm, lo9)
         kt[:, :] = pht.T
-        _chol_solve(lo9, kt)  # kt = S⁻¹ H P, the transposed gain
+        chol_solve(lo9, kt)  # kt = S⁻¹ H P, the transposed gain
         # innovation of the linearisation at xi: z - h(xi) - H (xp - xi)
         for r in range(9):
             y = 0.0
@@ -291,9 +229,9 @@ def run_filter(t, z_all, x, p, mem, q, r_dev, nd, iterations, sat_mode, sat_lo, 
                 z[3 * i + c] = -v if (mirror and c == 1) else v
         if mem[M_N] > 0:
             _predict(x, p, t[k] - mem[M_T], q, nd, f, tmp)
-        if _make_pd(p, lo_n, 1e-12):
+        if make_pd(p, lo_n, 1e-12):
             mem[M_REPAIRS] += 1
-            _cholesky(p, lo_n)
+            cholesky(p, lo_n)
         xp[:] = x
         if use_candidates:
             xc[:] = xp
@@ -327,7 +265,7 @@ def run_filter(t, z_all, x, p, mem, q, r_dev, nd, iterations, sat_mode, sat_lo, 
         else:
             x[:] = xp
             mem[M_REPAIRS] += 1
-        if _make_pd(p, lo_n, 1e-12):
+        if make_pd(p, lo_n, 1e-12):
             mem[M_REPAIRS] += 1
         if clamp:
             _clamp(x, nd, lower, upper)

@@ -1,0 +1,75 @@
+"""Small dense linear algebra for the compiled Kalman loop (issue 11): Cholesky factor and
+solve, and the positive-definite repair of a covariance. Plain loops, so numba compiles
+them into the filter without calls into LAPACK for 9×9 and 21×21 matrices.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+_jit = numba.njit(cache=True, nogil=True)
+
+
+@_jit
+def cholesky(a, out):
+    """Lower Cholesky factor of a (n, n) into out; False when a is not positive definite."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            s = a[i, j]
+            for k in range(j):
+                s -= out[i, k] * out[j, k]
+            if i == j:
+                if not s > 0.0:
+                    return False
+                out[i, i] = math.sqrt(s)
+            else:
+                out[i, j] = s / out[j, j]
+        for j in range(i + 1, n):
+            out[i, j] = 0.0
+    return True
+
+
+@_jit
+def chol_solve(lo, b):
+    """Solve (L Lᵀ) x = b in place for each column of b (m, k)."""
+    m, k = b.shape
+    for c in range(k):
+        for i in range(m):
+            s = b[i, c]
+            for j in range(i):
+                s -= lo[i, j] * b[j, c]
+            b[i, c] = s / lo[i, i]
+        for i in range(m - 1, -1, -1):
+            s = b[i, c]
+            for j in range(i + 1, m):
+                s -= lo[j, i] * b[j, c]
+            b[i, c] = s / lo[i, i]
+
+
+@_jit
+def make_pd(p, scratch, floor):
+    """Symmetrise p; add a growing multiple of I until it is positive definite. Returns
+    whether a repair was needed."""
+    n = p.shape[0]
+    for i in range(n):
+        for j in range(i):
+            v = 0.5 * (p[i, j] + p[j, i])
+            p[i, j] = v
+            p[j, i] = v
+    if cholesky(p, scratch):
+        return False
+    lam = floor
+    for _ in range(60):
+        for i in range(n):
+            p[i, i] += lam
+        if cholesky(p, scratch):
+            return True
+        lam *= 4.0
+    for i in range(n):  # nothing helped: start the covariance afresh
+        for j in range(n):
+            p[i, j] = 0.0
+        p[i, i] = 1.0
+    return True
