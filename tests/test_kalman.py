@@ -199,3 +199,9 @@ def test_same_bits_in_another_process(scenario):
                          cwd=root).stdout.strip()
     here = KalmanEstimator(KalmanConfig(), scenario.geometry).run(scenario.frames.t, scenario.frames.observed)
     assert out == hashlib.sha256(here.tobytes()).hexdigest()
+
+
+def test_a_climber_config_is_refused_by_name():
+    root = Path(__file__).resolve().parent.parent
+    with pytest.raises(ConfigError, match=r"best_export\.toml: family: not a kalman config"):
+        load_kalman_config(root / "runs" / "all" / "best_export.toml")

@@ -156,6 +156,9 @@ class KalmanConfig:
     @staticmethod
     def from_dict(data: Any, source: str = "<config>") -> "KalmanConfig":
         """A validated config from plain data; errors name ``source`` and the key."""
+        if isinstance(data, dict) and "family" not in data and "kalman" not in data:
+            raise ConfigError(f"{source}: family: not a {FAMILY} config (no family = \"{FAMILY}\" key and no "
+                              f"[{FAMILY}] table; a climber config?)")
         if isinstance(data, dict) and data.get("family", FAMILY) != FAMILY:
             raise ConfigError(f"{source}: family: this is the {FAMILY!r} family's reader, got {data['family']!r}")
         check_sections(data, SCHEMA, source, allowed_extra=("family", "provenance"))
