@@ -95,7 +95,7 @@ SCHEMA: dict[str, dict[str, Any]] = {
 
 @dataclass(frozen=True)
 class KalmanConfig:
-    """The filter's settings (default deviations: ``runs/kalman/medium.toml``, tuned on
+    """The filter's settings (default deviations: ``runs/kalman/first/medium.toml``, tuned on
     train/medium, to three digits; see docs/model.md "Kalman family").
 
     Attributes:
