@@ -136,3 +136,31 @@ def test_aligned_sums_combine_and_report_heading_in_degrees():
     assert whole.value("aligned_positions", "mse") <= raw.value("positions", "mse") + 1e-12
     assert set(whole.as_dict()) == {f"{q}_{s}" for q in ALIGNED_QUANTITIES for s in ("mae", "mse")}
     assert AlignedSums.zero().frames == 0
+
+
+def test_aligned_objective_scores_and_raw_breakdown_stays_as_it_was():
+    from evo.errors import ConfigError
+    from evo.fitness.fitness import Fitness, Objective
+    from evo.fitness.metrics import QUANTITIES, STATISTICS
+    from evo.search.run import BREAKDOWN
+
+    specs = [ScenarioSpec(seed=s, regime="slow", duration=3.0, name=f"s{s}") for s in (1, 2)]
+    config = load_config(RUNS / "all" / "best_export.toml")
+    raw = Fitness(specs).evaluate(config)
+    # a run's evaluations.csv columns: the raw quantities only, in their order
+    assert list(raw.breakdown) == [f"{q}_{s}" for q in QUANTITIES for s in STATISTICS] == list(BREAKDOWN)
+    al = Fitness(specs, "aligned_positions_mae", aggregate="pooled").evaluate(config)
+    scs = [s.simulate() for s in specs]
+    ests = [Estimator(config, sc.geometry).run(sc.frames.t, sc.frames.observed) for sc in scs]
+    want = (aligned_error_sums(scs[0].frames.angles, ests[0], scs[0].geometry)
+            + aligned_error_sums(scs[1].frames.angles, ests[1], scs[1].geometry))
+    assert al.score == pytest.approx(want.value("aligned_positions", "mae"), rel=1e-12)
+    assert al.score < raw.score
+    assert al.breakdown["positions_mae"] == raw.breakdown["positions_mae"]
+    assert al.scenarios["s1"] == pytest.approx(
+        aligned_error_sums(scs[0].frames.angles, ests[0], scs[0].geometry).value("aligned_positions", "mae"))
+    both = Fitness(specs, aligned=True).evaluate(config)
+    assert both.score == raw.score and both.breakdown["heading_mae"] > 0
+    assert Objective.parse("heading_mae").aligned
+    with pytest.raises(ConfigError, match="aligned_positions"):
+        Objective.parse("alined_positions_mae")

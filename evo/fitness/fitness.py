@@ -21,6 +21,7 @@ import numpy as np
 from evo.errors import ConfigError
 from evo.estimator.config import EstimatorConfig
 from evo.estimator.estimator import Estimator, estimate_baseline
+from evo.fitness.aligned import ALIGNED_QUANTITIES, AlignedSums, aligned_error_sums
 from evo.fitness.metrics import QUANTITIES, STATISTICS, ErrorSums, error_sums
 from evo.fitness.scenario import Scenario, ScenarioSpec
 
@@ -29,20 +30,27 @@ AGGREGATES: tuple[str, ...] = ("mean", "worst", "pooled")
 
 @dataclass(frozen=True)
 class Objective:
-    """What the score measures: ``quantity`` (see :data:`QUANTITIES`) and ``statistic`` (mae, mse)."""
+    """What the score measures: ``quantity`` (see :data:`QUANTITIES`, or the heading-aligned
+    :data:`evo.fitness.aligned.ALIGNED_QUANTITIES`) and ``statistic`` (mae, mse)."""
 
     quantity: str = "positions"
     statistic: str = "mae"
 
     def __post_init__(self) -> None:
-        if self.quantity not in QUANTITIES:
-            raise ConfigError(f"objective quantity must be one of {', '.join(QUANTITIES)}; got {self.quantity!r}")
+        if self.quantity not in QUANTITIES and self.quantity not in ALIGNED_QUANTITIES:
+            raise ConfigError(f"objective quantity must be one of {', '.join((*QUANTITIES, *ALIGNED_QUANTITIES))}; "
+                              f"got {self.quantity!r}")
         if self.statistic not in STATISTICS:
             raise ConfigError(f"objective statistic must be mae or mse; got {self.statistic!r}")
 
     @property
     def name(self) -> str:
         return f"{self.quantity}_{self.statistic}"
+
+    @property
+    def aligned(self) -> bool:
+        """Whether the objective is a heading-aligned quantity."""
+        return self.quantity in ALIGNED_QUANTITIES
 
     @staticmethod
     def parse(text: str) -> "Objective":
@@ -76,30 +84,49 @@ def _aggregate(values: Iterable[float], how: str) -> float:
 
 
 def score_estimates(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray],
-                    objective: Objective = Objective(), aggregate: str = "mean") -> FitnessResult:
-    """Score given estimates (one (N, 7) array per scenario)."""
+                    objective: Objective = Objective(), aggregate: str = "mean",
+                    aligned: bool = False) -> FitnessResult:
+    """Score given estimates (one (N, 7) array per scenario).
+
+    The heading-aligned metrics (:mod:`evo.fitness.aligned`) are computed when the objective
+    is one of them or ``aligned`` is set; they then follow the raw ones in the breakdown.
+    """
     if aggregate not in AGGREGATES:
         raise ConfigError(f"aggregate must be one of {', '.join(AGGREGATES)}; got {aggregate!r}")
+    with_aligned = aligned or objective.aligned
     per: dict[str, ErrorSums] = {}
     groups: dict[str, ErrorSums] = {}
+    al_per: dict[str, AlignedSums] = {}
+    al_groups: dict[str, AlignedSums] = {}
+    al_total = AlignedSums.zero()
     for sc, est in zip(scenarios, estimates):
         sums = error_sums(sc.frames.angles, est, sc.geometry)
         per[sc.spec.label] = sums
         g = sc.spec.group
         groups[g] = groups[g] + sums if g in groups else sums
+        if with_aligned:
+            al = aligned_error_sums(sc.frames.angles, est, sc.geometry)
+            al_per[sc.spec.label] = al
+            al_groups[g] = al_groups[g] + al if g in al_groups else al
+            al_total = al_total + al
     total = sum(per.values(), start=ErrorSums(np.zeros(len(QUANTITIES)), np.zeros(len(QUANTITIES)), 0))
+    breakdown = total.as_dict()
+    if with_aligned:
+        breakdown.update(al_total.as_dict())
+    if objective.aligned:
+        per, groups, total = al_per, al_groups, al_total  # type: ignore[assignment]
     q, s = objective.quantity, objective.statistic
     group_scores = {g: v.value(q, s) for g, v in groups.items()}
     score = total.value(q, s) if aggregate == "pooled" else _aggregate(group_scores.values(), aggregate)
-    return FitnessResult(score=score, breakdown=total.as_dict(), groups=group_scores,
+    return FitnessResult(score=score, breakdown=breakdown, groups=group_scores,
                          scenarios={k: v.value(q, s) for k, v in per.items()})
 
 
 def score(config: EstimatorConfig, scenarios: Sequence[Scenario], objective: Objective = Objective(),
-          aggregate: str = "mean") -> FitnessResult:
+          aggregate: str = "mean", aligned: bool = False) -> FitnessResult:
     """Run the estimator with ``config`` on every scenario and score it: a pure function."""
     estimates = [Estimator(config, sc.geometry).run(sc.frames.t, sc.frames.observed) for sc in scenarios]
-    return score_estimates(scenarios, estimates, objective, aggregate)
+    return score_estimates(scenarios, estimates, objective, aggregate, aligned)
 
 
 class Fitness:
@@ -110,10 +137,11 @@ class Fitness:
             ``simulate() -> Scenario`` method, a label and a group.
         objective: an :class:`Objective` or its name ("positions_mae").
         aggregate: how group scores combine: "mean", "worst" or "pooled".
+        aligned: also put the heading-aligned metrics in every breakdown (for reports).
     """
 
     def __init__(self, specs: Sequence[ScenarioSpec], objective: Objective | str = Objective(),
-                 aggregate: str = "mean") -> None:
+                 aggregate: str = "mean", aligned: bool = False) -> None:
         if not specs:
             raise ConfigError("a fitness needs at least one scenario")
         if aggregate not in AGGREGATES:
@@ -121,6 +149,7 @@ class Fitness:
         self.specs = tuple(specs)
         self.objective = Objective.parse(objective) if isinstance(objective, str) else objective
         self.aggregate = aggregate
+        self.aligned = aligned
         self._scenarios: list[Scenario] | None = None
 
     @property
@@ -134,12 +163,12 @@ class Fitness:
         return sum(len(s) for s in self.scenarios)
 
     def evaluate(self, config: EstimatorConfig) -> FitnessResult:
-        return score(config, self.scenarios, self.objective, self.aggregate)
+        return score(config, self.scenarios, self.objective, self.aggregate, self.aligned)
 
     def baseline(self, name: str) -> FitnessResult:
         """The score of a baseline ("zeros" or "gravity")."""
         est = [estimate_baseline(name, sc.frames.t, sc.frames.observed, sc.geometry) for sc in self.scenarios]
-        return score_estimates(self.scenarios, est, self.objective, self.aggregate)
+        return score_estimates(self.scenarios, est, self.objective, self.aggregate, self.aligned)
 
     def __call__(self, config: EstimatorConfig) -> float:
         return self.evaluate(config).score
