@@ -14,6 +14,7 @@ from evo.cli.common import check_output, read_config, write_table
 from evo.errors import ScenarioError
 from evo.estimator.estimator import BASELINES, Estimator, estimate_baseline
 from evo.fitness.fitness import Fitness, FitnessResult, Objective, score_estimates
+from evo.fitness.aligned import ALIGNED_QUANTITIES, ALIGNED_UNITS, AlignedSums, aligned_error_sums
 from evo.fitness.metrics import QUANTITIES, UNITS, ErrorSums, error_sums
 from evo.fitness.scenario import REGIMES
 from evo.fitness.scenarios import SETS, scenario_set
@@ -25,7 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Simulate the named scenario set for each regime (once), run every given configuration and "
                     "baseline on it and print all metrics: mean absolute (mae) and mean squared (mse) error of "
                     "each angle a1..a7 (rad, wrapped), of the elbow, wrist and tip positions (m), and pooled "
-                    "over angles and positions. Both baselines are included unless --no-baselines.",
+                    "over angles and positions; then the same end-point errors after turning each estimated frame about the "
+                    "vertical onto the truth (aligned_*: what accelerometers can observe) and that turn (heading, "
+                    "deg). Both baselines are included unless --no-baselines.",
         epilog="Example: evo evaluate --config runs/handset/thesis_initial.toml --regimes slow,fast",
     )
     p.add_argument("--config", action="append", default=[], metavar="TOML",
@@ -55,19 +58,24 @@ def _regimes(text: str) -> list[str]:
     return names
 
 
+ALL_QUANTITIES = (*QUANTITIES, *ALIGNED_QUANTITIES)
+ALL_UNITS = {**UNITS, **ALIGNED_UNITS}
+
+
 def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str], count: int,
                  duration: float, objective: Objective) -> tuple[pd.DataFrame, dict[str, dict[str, FitnessResult]]]:
     """Score each estimator (a config or a baseline name) on each regime's scenario set."""
     rows, results = [], {}
     for regime in regimes:
-        fitness = Fitness(scenario_set(set_name, regime, count=count, duration=duration), objective)
+        fitness = Fitness(scenario_set(set_name, regime, count=count, duration=duration), objective, aligned=True)
         results[regime] = {}
         for name, est in estimators.items():
             res = fitness.baseline(est) if isinstance(est, str) else fitness.evaluate(est)
             results[regime][name] = res
-            for q in QUANTITIES:
+            for q in ALL_QUANTITIES:
                 rows.append({"set": set_name, "regime": regime, "estimator": name, "quantity": q,
-                             "mae": res.breakdown[f"{q}_mae"], "mse": res.breakdown[f"{q}_mse"], "unit": UNITS[q]})
+                             "mae": res.breakdown[f"{q}_mae"], "mse": res.breakdown[f"{q}_mse"],
+                             "unit": ALL_UNITS[q]})
     return pd.DataFrame(rows), results
 
 
@@ -80,22 +88,39 @@ def evaluate_mocap(estimators: dict[str, object], folder: str | None,
     for name, est in estimators.items():
         estimates = [estimate_baseline(est, sc.frames.t, sc.frames.observed, sc.geometry) if isinstance(est, str)
                      else Estimator(est, sc.geometry).run(sc.frames.t, sc.frames.observed) for sc in scenarios]
-        results[name] = score_estimates(scenarios, estimates, objective, "pooled")
-        per = [(sc.spec.label, error_sums(sc.frames.angles, e, sc.geometry)) for sc, e in zip(scenarios, estimates)]
-        total = sum((s for _, s in per), start=ErrorSums(np.zeros(len(QUANTITIES)), np.zeros(len(QUANTITIES)), 0))
-        for label, sums in [*per, ("pooled", total)]:
-            for q in QUANTITIES:
+        results[name] = score_estimates(scenarios, estimates, objective, "pooled", aligned=True)
+        per = [(sc.spec.label, error_sums(sc.frames.angles, e, sc.geometry),
+                aligned_error_sums(sc.frames.angles, e, sc.geometry)) for sc, e in zip(scenarios, estimates)]
+        total = sum((s for _, s, _ in per), start=ErrorSums(np.zeros(len(QUANTITIES)), np.zeros(len(QUANTITIES)), 0))
+        al_total = sum((a for _, _, a in per), start=AlignedSums.zero())
+        for label, sums, al in [*per, ("pooled", total, al_total)]:
+            for q in ALL_QUANTITIES:
+                src = al if q in ALIGNED_QUANTITIES else sums
                 rows.append({"set": "mocap", "regime": label, "estimator": name, "quantity": q,
-                             "mae": sums.value(q, "mae"), "mse": sums.value(q, "mse"), "unit": UNITS[q]})
+                             "mae": src.value(q, "mae"), "mse": src.value(q, "mse"), "unit": ALL_UNITS[q]})
     return pd.DataFrame(rows), results, scenarios
 
 
 def _print_part(table: pd.DataFrame, key: str, estimators: dict[str, object]) -> None:
     part = table[table.regime == key].pivot(index="quantity", columns="estimator", values=["mae", "mse"])
-    part = part.reindex(QUANTITIES).swaplevel(axis=1).sort_index(axis=1, level=0, sort_remaining=False)
+    part = part.reindex(ALL_QUANTITIES).swaplevel(axis=1).sort_index(axis=1, level=0, sort_remaining=False)
     part = part[[(e, s) for e in estimators for s in ("mae", "mse")]]
     part.columns = [f"{e} {s}" for e, s in part.columns]
     print(part.to_string())
+    _print_pairs(table, key, estimators)
+
+
+def _print_pairs(table: pd.DataFrame, key: str, estimators: dict[str, object]) -> None:
+    """Raw and heading-aligned end-point MAE side by side, and the heading error."""
+    mae = table[table.regime == key].set_index(["estimator", "quantity"])["mae"]
+    pairs = pd.DataFrame({
+        "positions_mae raw": [mae[(e, "positions")] for e in estimators],
+        "positions_mae aligned": [mae[(e, "aligned_positions")] for e in estimators],
+        "tip_mae raw": [mae[(e, "tip")] for e in estimators],
+        "tip_mae aligned": [mae[(e, "aligned_tip")] for e in estimators],
+        "heading_mae deg": [mae[(e, "heading")] for e in estimators],
+    }, index=pd.Index(list(estimators), name="estimator"))
+    print(pairs.to_string())
 
 
 def run_mocap(args: argparse.Namespace, estimators: dict[str, object], objective: Objective, out) -> int:
