@@ -164,3 +164,15 @@ def test_aligned_objective_scores_and_raw_breakdown_stays_as_it_was():
     assert Objective.parse("heading_mae").aligned
     with pytest.raises(ConfigError, match="aligned_positions"):
         Objective.parse("alined_positions_mae")
+
+
+def test_compare_pairs_raw_and_aligned_per_set():
+    import pandas as pd
+
+    from evo.report.compare import raw_aligned_pivot
+
+    rows = [{"set": s, "regime": r, "contender": c, "positions_mae": v, "aligned_positions_mae": v / 2}
+            for s, r in (("heldout", "slow"), ("mocap", "all")) for c, v in (("k", 0.3), ("c", 0.4))]
+    p = raw_aligned_pivot(pd.DataFrame(rows))
+    assert list(p.columns) == ["heldout/slow raw", "heldout/slow aligned", "mocap/all raw", "mocap/all aligned"]
+    assert list(p.index) == ["k", "c"] and p.loc["c", "mocap/all aligned"] == 0.2

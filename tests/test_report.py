@@ -86,7 +86,7 @@ def test_tasks_give_the_same_numbers_as_score_and_the_baseline(comparison):
     row = comparison.table.query("regime == 'slow' and contender == 'thesis_initial'")
     assert row["score"].iloc[0] == res.score  # the comparison's number is the fitness's number
     zeros, _ = evaluate("zeros", fit.scenarios, Objective(), "mean")
-    assert zeros.breakdown == fit.baseline("zeros").breakdown
+    assert zeros.breakdown == Fitness(specs, aligned=True).baseline("zeros").breakdown  # compare adds aligned metrics
 
 
 def test_results_do_not_depend_on_the_number_of_workers():

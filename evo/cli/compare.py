@@ -15,7 +15,7 @@ from evo.errors import EvoError, ScenarioError
 from evo.atomic import atomic_write_text
 from evo.fitness.scenario import REGIMES
 from evo.report import figures as fig
-from evo.report.compare import CompareSettings, Comparison, compare, score_pivot
+from evo.report.compare import CompareSettings, Comparison, compare, raw_aligned_pivot, score_pivot
 from evo.report.contenders import gather
 from evo.report.hypotheses import all_verdicts
 from evo.report.markdown import report_markdown, table_markdown, tidy_columns
@@ -138,6 +138,8 @@ def run(args: argparse.Namespace) -> int:
     date = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
     atomic_write_text(out / "report.md", report_markdown(c, figures, command_line(args, settings), date, __version__))
     print(score_pivot(c.table).to_string(float_format="{:.4f}".format))
+    print("\nend-point MAE, raw and heading-aligned (m):")
+    print(raw_aligned_pivot(c.table).to_string(float_format="{:.4f}".format))
     for v in all_verdicts(c.table, c.sweep):
         print(f"{v.key}: {v.verdict}")
     print(f"wrote {out / 'report.md'}, compare.csv, compare.md"

@@ -196,13 +196,13 @@ def evaluate(target: EstimatorConfig | str, scenarios: Sequence[Scenario], objec
         keep: also return the estimates (one (N, 7) array per scenario), for the distribution figures.
     """
     if isinstance(target, EstimatorConfig) and not keep:
-        return score(target, scenarios, objective, aggregate), None
+        return score(target, scenarios, objective, aggregate, aligned=True), None
     if isinstance(target, EstimatorConfig):
         # The same two steps as ``score``, keeping the estimates in between.
         est = [Estimator(target, sc.geometry).run(sc.frames.t, sc.frames.observed) for sc in scenarios]
     else:
         est = [estimate_baseline(target, sc.frames.t, sc.frames.observed, sc.geometry) for sc in scenarios]
-    return score_estimates(scenarios, est, objective, aggregate), (est if keep else None)
+    return score_estimates(scenarios, est, objective, aggregate, aligned=True), (est if keep else None)
 
 
 def stacked_errors(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray]) -> Errors:
@@ -281,3 +281,18 @@ def score_pivot(table: pd.DataFrame, value: str = "score") -> pd.DataFrame:
     order = list(dict.fromkeys(t["where"]))
     p = t.pivot(index="contender", columns="where", values=value)[order]
     return p.reindex(list(dict.fromkeys(t["contender"])))
+
+
+def raw_aligned_pivot(table: pd.DataFrame, metric: str = "positions_mae") -> pd.DataFrame:
+    """Contenders down; per "set/regime" a column pair: the raw metric and its
+    heading-aligned counterpart (evo.fitness.aligned), e.g. positions_mae and aligned_positions_mae."""
+    aligned = f"aligned_{metric}"
+    t = table.assign(where=table["set"] + "/" + table["regime"])
+    order = list(dict.fromkeys(t["where"]))
+    raw = t.pivot(index="contender", columns="where", values=metric)[order]
+    al = t.pivot(index="contender", columns="where", values=aligned)[order]
+    out = pd.concat({"raw": raw, "aligned": al}, axis=1).swaplevel(axis=1)
+    out = out[[(w, k) for w in order for k in ("raw", "aligned")]]
+    out.columns = [f"{w} {k}" for w, k in out.columns]
+    return out.reindex(list(dict.fromkeys(t["contender"])))
+

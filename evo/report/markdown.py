@@ -10,11 +10,12 @@ from typing import Mapping
 
 import pandas as pd
 
-from evo.report.compare import ID_COLUMNS, Comparison, score_pivot
+from evo.report.compare import ID_COLUMNS, Comparison, raw_aligned_pivot, score_pivot
 from evo.report.hypotheses import hypotheses_markdown, primary_set
 
 #: The metrics shown per regime in the report (all of them are in compare.csv).
-KEY_METRICS: tuple[str, ...] = ("positions_mae", "elbow_mae", "wrist_mae", "tip_mae", "angles_mae", "positions_mse")
+KEY_METRICS: tuple[str, ...] = ("positions_mae", "elbow_mae", "wrist_mae", "tip_mae", "angles_mae", "positions_mse",
+                                "aligned_positions_mae", "aligned_tip_mae", "heading_mae")
 
 
 def table_markdown(table: pd.DataFrame, digits: int = 4) -> str:
@@ -83,6 +84,11 @@ def report_markdown(c: Comparison, figures: Mapping[str, str], command: str, dat
         "Lowest of each column in bold.\n",
         _bold_best(score_pivot(t), digits).to_markdown() + "\n",
     ]
+    if "aligned_positions_mae" in t:
+        out += ["## End-point MAE, raw and heading-aligned, by set and regime (m)\n",
+                "Aligned: each estimated frame turned about the vertical through the shoulder onto the truth "
+                "(the heading no accelerometer can observe; docs/model.md). Lowest of each column in bold.\n",
+                _bold_best(raw_aligned_pivot(t), digits).to_markdown() + "\n"]
     for regime in dict.fromkeys(t.loc[t["set"] == ps, "regime"]):
         part = t[(t["set"] == ps) & (t["regime"] == regime)].set_index("contender")
         metrics = [m for m in KEY_METRICS if m in part]
