@@ -164,6 +164,6 @@ def test_a_space_of_one_family_is_refused_for_another(registered, tmp_path, caps
     assert main(["evolve", "--name", "x", "--space", str(space), "--runs-dir", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert str(space) in err and "estimator family 'still'" in err and "'climber'" in err
-    with pytest.raises(ConfigError, match="unknown estimator family 'kalman'"):
+    with pytest.raises(ConfigError, match="unknown estimator family 'nope'"):
         from evo.estimator.registry import config_from_dict
-        config_from_dict({"family": "kalman"}, "k.toml")
+        config_from_dict({"family": "nope"}, "k.toml")

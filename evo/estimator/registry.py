@@ -16,12 +16,14 @@ import numpy as np
 from evo.arm.geometry import ArmGeometry
 from evo.errors import ConfigError
 from evo.estimator import baselines, climber
+from evo.estimator.kalman import family as kalman
 from evo.estimator.family import Codec, Family, StreamEstimator
 from evo.tomlfile import dumps_toml, read_toml, write_toml
 
 #: name -> family. The first is the default of files without a ``family`` key.
 FAMILIES: dict[str, Family] = {f.name: f for f in (
     climber.FAMILY,
+    kalman.FAMILY,
     baselines.FAMILY,
 )}
 DEFAULT_FAMILY = "climber"

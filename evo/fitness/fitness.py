@@ -21,6 +21,7 @@ import numpy as np
 from evo.errors import ConfigError
 from evo.schema import OneOf, check_value
 from evo.estimator.registry import estimate
+from evo.fitness.aligned import ALIGNED_QUANTITIES, AlignedSums, aligned_error_sums
 from evo.fitness.metrics import QUANTITIES, STATISTICS, ErrorSums, error_sums
 from evo.fitness.scenario import Scenario, ScenarioSpec
 
@@ -31,18 +32,24 @@ AGGREGATE = OneOf(AGGREGATES)
 
 @dataclass(frozen=True)
 class Objective:
-    """What the score measures: ``quantity`` (see :data:`QUANTITIES`) and ``statistic`` (mae, mse)."""
+    """What the score measures: ``quantity`` (see :data:`QUANTITIES`, or the heading-aligned
+    :data:`evo.fitness.aligned.ALIGNED_QUANTITIES`) and ``statistic`` (mae, mse)."""
 
     quantity: str = "positions"
     statistic: str = "mae"
 
     def __post_init__(self) -> None:
-        check_value(self.quantity, OneOf(QUANTITIES), "objective quantity")
+        check_value(self.quantity, OneOf((*QUANTITIES, *ALIGNED_QUANTITIES)), "objective quantity")
         check_value(self.statistic, OneOf(STATISTICS), "objective statistic")
 
     @property
     def name(self) -> str:
         return f"{self.quantity}_{self.statistic}"
+
+    @property
+    def aligned(self) -> bool:
+        """Whether the objective is a heading-aligned quantity."""
+        return self.quantity in ALIGNED_QUANTITIES
 
     @staticmethod
     def parse(text: str) -> "Objective":
@@ -76,29 +83,48 @@ def _aggregate(values: Iterable[float], how: str) -> float:
 
 
 def score_estimates(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray],
-                    objective: Objective = Objective(), aggregate: str = "mean") -> FitnessResult:
-    """Score given estimates (one (N, 7) array per scenario)."""
+                    objective: Objective = Objective(), aggregate: str = "mean",
+                    aligned: bool = False) -> FitnessResult:
+    """Score given estimates (one (N, 7) array per scenario).
+
+    The heading-aligned metrics (:mod:`evo.fitness.aligned`) are computed when the objective
+    is one of them or ``aligned`` is set; they then follow the raw ones in the breakdown.
+    """
     check_value(aggregate, AGGREGATE, "aggregate")
+    with_aligned = aligned or objective.aligned
     per: dict[str, ErrorSums] = {}
     groups: dict[str, ErrorSums] = {}
+    al_per: dict[str, AlignedSums] = {}
+    al_groups: dict[str, AlignedSums] = {}
+    al_total = AlignedSums.zero()
     for sc, est in zip(scenarios, estimates):
         sums = error_sums(sc.frames.angles, est, sc.geometry)
         per[sc.spec.label] = sums
         g = sc.spec.group
         groups[g] = groups[g] + sums if g in groups else sums
+        if with_aligned:
+            al = aligned_error_sums(sc.frames.angles, est, sc.geometry)
+            al_per[sc.spec.label] = al
+            al_groups[g] = al_groups[g] + al if g in al_groups else al
+            al_total = al_total + al
     total = sum(per.values(), start=ErrorSums(np.zeros(len(QUANTITIES)), np.zeros(len(QUANTITIES)), 0))
+    breakdown = total.as_dict()
+    if with_aligned:
+        breakdown.update(al_total.as_dict())
+    if objective.aligned:
+        per, groups, total = al_per, al_groups, al_total  # type: ignore[assignment]
     q, s = objective.quantity, objective.statistic
     group_scores = {g: v.value(q, s) for g, v in groups.items()}
     score = total.value(q, s) if aggregate == "pooled" else _aggregate(group_scores.values(), aggregate)
-    return FitnessResult(score=score, breakdown=total.as_dict(), groups=group_scores,
+    return FitnessResult(score=score, breakdown=breakdown, groups=group_scores,
                          scenarios={k: v.value(q, s) for k, v in per.items()})
 
 
 def score(target: Any, scenarios: Sequence[Scenario], objective: Objective = Objective(),
-          aggregate: str = "mean") -> FitnessResult:
+          aggregate: str = "mean", aligned: bool = False) -> FitnessResult:
     """Run ``target`` (a config of any estimator family, or a baseline's name) on every
     scenario and score it: a pure function."""
-    return score_estimates(scenarios, [estimate(target, sc) for sc in scenarios], objective, aggregate)
+    return score_estimates(scenarios, [estimate(target, sc) for sc in scenarios], objective, aggregate, aligned)
 
 
 class Fitness:
@@ -109,16 +135,18 @@ class Fitness:
             ``simulate() -> Scenario`` method, a label and a group.
         objective: an :class:`Objective` or its name ("positions_mae").
         aggregate: how group scores combine: "mean", "worst" or "pooled".
+        aligned: also put the heading-aligned metrics in every breakdown (for reports).
     """
 
     def __init__(self, specs: Sequence[ScenarioSpec], objective: Objective | str = Objective(),
-                 aggregate: str = "mean") -> None:
+                 aggregate: str = "mean", aligned: bool = False) -> None:
         if not specs:
             raise ConfigError("a fitness needs at least one scenario")
         check_value(aggregate, AGGREGATE, "aggregate")
         self.specs = tuple(specs)
         self.objective = Objective.parse(objective) if isinstance(objective, str) else objective
         self.aggregate = aggregate
+        self.aligned = aligned
         self._scenarios: list[Scenario] | None = None
 
     @property
@@ -133,7 +161,7 @@ class Fitness:
 
     def evaluate(self, target: Any) -> FitnessResult:
         """The score of a config of any family, or of a baseline by name."""
-        return score(target, self.scenarios, self.objective, self.aggregate)
+        return score(target, self.scenarios, self.objective, self.aggregate, self.aligned)
 
     def baseline(self, name: str) -> FitnessResult:
         """The score of a baseline ("zeros" or "gravity")."""

@@ -1,0 +1,194 @@
+"""Settings of the ``kalman`` estimator family: the statistical deviations the thesis's
+"Future work" says "need to be known", and the filter's structural choices (issue 11).
+
+TOML form (a top-level ``family = "kalman"`` names the family; ``[provenance]`` optional)::
+
+    family = "kalman"
+
+    [kalman]
+    process = [..7 jerk (or acceleration) deviations, one per joint..]
+    measurement = [..3 reading deviations in m/s², one per sensor..]
+    init_angle = 0.3      # start deviations
+    init_rate = 1.0
+    init_accel = 10.0
+    state = "accelerations"   # or "rates"
+    iterations = 3            # 1: extended filter; more: iterated
+    saturation = "onesided"   # or "drop", "keep"
+    start = "static"          # or "middle"
+    clamp = true
+    candidates = false        # also try the climber's static solution as a start
+    candidate_prior = 1.0     # weight of the prior in choosing between the starts
+    bias = false              # nine reading-bias states (zero offsets)
+    bias_init = 0.4
+    bias_walk = 0.01
+
+Every deviation must be a positive number; errors name the file and the key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Literal
+
+from evo.errors import ConfigError
+from evo.schema import Interval, IsBool, ListOf, OneOf, check_sections
+from evo.tomlfile import dumps_toml, read_toml, write_toml
+
+FAMILY = "kalman"
+STATES: tuple[str, ...] = ("accelerations", "rates")
+SATURATIONS: tuple[str, ...] = ("onesided", "drop", "keep")
+STARTS: tuple[str, ...] = ("static", "middle")
+MAX_DEVIATION = 1e6
+
+_deviation = Interval(0.0, MAX_DEVIATION, lo_open=True)
+
+
+SCHEMA: dict[str, dict[str, Any]] = {
+    "kalman": {
+        "process": ListOf(_deviation, 7),
+        "measurement": ListOf(_deviation, 3),
+        "init_angle": _deviation,
+        "init_rate": _deviation,
+        "init_accel": _deviation,
+        "state": OneOf(STATES),
+        "iterations": Interval(1, 10, integer=True),
+        "saturation": OneOf(SATURATIONS),
+        "start": OneOf(STARTS),
+        "clamp": IsBool,
+        "candidates": (IsBool, False),
+        "candidate_prior": (Interval(0.0, 1.0), False),
+        "bias": (IsBool, False),
+        "bias_init": (_deviation, False),
+        "bias_walk": (_deviation, False),
+    },
+}
+
+
+@dataclass(frozen=True)
+class KalmanConfig:
+    """The filter's settings (default deviations: ``runs/kalman/first/medium.toml``, tuned on
+    train/medium, to three digits; see docs/model.md "Kalman family").
+
+    Attributes:
+        process: per joint a1..a7, the deviation of the white noise driving the state's
+            highest derivative (jerk in rad/s³·√s with accelerations in the state,
+            angular acceleration in rad/s²·√s without).
+        measurement: per sensor (upper, fore, hand), the deviation of a reading, m/s²
+            (quantisation, idle noise and everything the model does not know).
+        init_angle, init_rate, init_accel: deviations of the start state.
+        state: "accelerations" (angles, rates, accelerations) or "rates" (angles, rates).
+        iterations: Gauss–Newton iterations of the update (1 is the extended filter).
+        saturation: what a reading at 0 or 255 counts does (see evo.estimator.kalman.filter).
+        start: "static" (the climber's static solution of the first frame) or "middle"
+            (the middle of the joint limits).
+        clamp: keep the angles inside the joint limits.
+        candidates: also start each frame's update from the climber's static solution (a
+            stream of its own) and keep whichever start ends at the lower cost.
+        candidate_prior: the weight of the prior's part in that cost (1: the MAP cost; 0: the
+            readings' misfit alone, which lets a diverged, over-confident filter recover).
+        bias: nine more states, one reading bias per sensor axis (a unit's zero offset).
+        bias_init: the biases' start deviation (m/s²; ±2 counts uniform is about 0.35).
+        bias_walk: the biases' random-walk deviation (m/s² per √s).
+    """
+
+    process: tuple[float, ...] = (338.0, 32.4, 31.1, 44.7, 23.5, 13.7, 13.8)
+    measurement: tuple[float, ...] = (1.34, 0.827, 2.96)
+    init_angle: float = 0.301
+    init_rate: float = 1.0
+    init_accel: float = 10.0
+    state: Literal["accelerations", "rates"] = "accelerations"
+    iterations: int = 3
+    saturation: Literal["onesided", "drop", "keep"] = "onesided"
+    start: Literal["static", "middle"] = "static"
+    clamp: bool = True
+    candidates: bool = False
+    candidate_prior: float = 1.0
+    bias: bool = False
+    bias_init: float = 0.4
+    bias_walk: float = 0.01
+    provenance: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "process", tuple(float(v) for v in self.process))
+        object.__setattr__(self, "measurement", tuple(float(v) for v in self.measurement))
+        check_sections({"kalman": _body(self)}, SCHEMA, "<kalman config>")
+
+    @property
+    def family(self) -> str:
+        return FAMILY
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (TOML-ready), with the family key."""
+        out: dict[str, Any] = {"family": FAMILY, "kalman": _body(self)}
+        if self.provenance:
+            out["provenance"] = dict(self.provenance)
+        return out
+
+    @staticmethod
+    def from_dict(data: Any, source: str = "<config>") -> "KalmanConfig":
+        """A validated config from plain data; errors name ``source`` and the key."""
+        if isinstance(data, dict) and "family" not in data and "kalman" not in data:
+            raise ConfigError(f"{source}: family: not a {FAMILY} config (no family = \"{FAMILY}\" key and no "
+                              f"[{FAMILY}] table; a climber config?)")
+        if isinstance(data, dict) and data.get("family", FAMILY) != FAMILY:
+            raise ConfigError(f"{source}: family: this is the {FAMILY!r} family's reader, got {data['family']!r}")
+        check_sections(data, SCHEMA, source, allowed_extra=("family", "provenance"))
+        prov = data.get("provenance", {})
+        if not isinstance(prov, dict) or not all(isinstance(v, (str, int, float, bool)) for v in prov.values()):
+            raise ConfigError(f"{source}: [provenance] holds plain strings and numbers only")
+        k = data["kalman"]
+        return KalmanConfig(**{f.name: k[f.name] for f in fields(KalmanConfig) if f.name in k},
+                            provenance=tuple((str(a), str(b)) for a, b in prov.items()))
+
+    def without_provenance(self) -> "KalmanConfig":
+        from dataclasses import replace
+        return replace(self, provenance=())
+
+    def with_genes(self, genes: dict[str, float]) -> "KalmanConfig":
+        """This config with the named deviations of :data:`KALMAN_GENES` replaced."""
+        process, measurement = list(self.process), list(self.measurement)
+        scalars: dict[str, float] = {}
+        for name, value in genes.items():
+            if name.startswith("process_"):
+                process[int(name[len("process_a"):]) - 1] = value
+            elif name.startswith("measurement_"):
+                measurement[SENSORS.index(name[len("measurement_"):])] = value
+            elif name in ("init_angle", "init_rate", "init_accel", "bias_init", "bias_walk"):
+                scalars[name] = value
+            else:
+                raise ConfigError(f"unknown kalman gene {name!r}")
+        from dataclasses import replace
+        return replace(self, process=tuple(process), measurement=tuple(measurement), **scalars)
+
+
+def _body(c: KalmanConfig) -> dict[str, Any]:
+    return {"process": list(c.process), "measurement": list(c.measurement), "init_angle": c.init_angle,
+            "init_rate": c.init_rate, "init_accel": c.init_accel, "state": c.state,
+            "iterations": c.iterations, "saturation": c.saturation, "start": c.start, "clamp": c.clamp,
+            "candidates": c.candidates, "candidate_prior": c.candidate_prior, "bias": c.bias, "bias_init": c.bias_init, "bias_walk": c.bias_walk}
+
+
+SENSORS: tuple[str, ...] = ("upper", "fore", "hand")
+
+#: The search's genes: (parameter name, low, high), all searched on a log scale.
+KALMAN_GENES: tuple[tuple[str, float, float], ...] = (
+    *((f"process_a{j}", 1.0, 3000.0) for j in range(1, 8)),
+    *((f"measurement_{s}", 0.05, 20.0) for s in SENSORS),
+    ("init_angle", 0.01, 3.0),
+)
+
+
+def load_kalman_config(path: Path | str) -> KalmanConfig:
+    """Read a kalman TOML config file (through the one TOML reader); a config of another
+    family is refused naming the file."""
+    return KalmanConfig.from_dict(read_toml(path, "config file"), str(path))
+
+
+def dumps_kalman_config(config: KalmanConfig, header: str = "") -> str:
+    return dumps_toml(config.to_dict(), header)
+
+
+def save_kalman_config(config: KalmanConfig, path: Path | str, header: str = "") -> None:
+    """Write a kalman config as TOML, atomically."""
+    write_toml(path, config.to_dict(), header)

@@ -1,0 +1,13 @@
+"""The kalman family's record for the registry (docs/search.md "Adding an estimator family")."""
+
+from __future__ import annotations
+
+from evo.estimator.family import Family
+from evo.estimator.kalman.config import FAMILY as NAME, KalmanConfig
+from evo.estimator.kalman.estimator import KalmanEstimator
+from evo.estimator.kalman.space import KalmanSpace
+
+FAMILY = Family(name=NAME, config_type=KalmanConfig, load=KalmanConfig.from_dict, dump=KalmanConfig.to_dict,
+                make=lambda config, geometry: KalmanEstimator(config, geometry),
+                space_from_dict=KalmanSpace.from_dict, default_space=KalmanSpace,
+                summary="an iterated extended Kalman filter on angles, rates and accelerations")

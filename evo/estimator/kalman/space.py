@@ -1,0 +1,98 @@
+"""The kalman family's search space and codec (issue 11 item 3: "its deviations are genes";
+docs/search.md "Adding an estimator family"): one log-scale gene per deviation of
+:data:`~evo.estimator.kalman.config.KALMAN_GENES` (process noise per joint, measurement noise
+per sensor, the start's angle deviation); the filter's structure (state, iterations,
+saturation, start, clamping) is fixed at :class:`KalmanConfig`'s defaults, chosen by
+measurement (docs/model.md "Kalman family").
+
+A space file::
+
+    family = "kalman"
+    [ranges]            # optional: [low, high] per gene name, replacing the default range
+    process_a1 = [1.0, 3000.0]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Sequence
+
+import numpy as np
+
+from evo.errors import ConfigError
+from evo.estimator.kalman.config import FAMILY, KALMAN_GENES, SENSORS, KalmanConfig
+from evo.schema import Interval, NumberOrRange
+from evo.search.genes import Gene, GeneSpace
+
+_RANGE = NumberOrRange(Interval(0.0, 1e6, lo_open=True))
+
+
+def _value(config: KalmanConfig, name: str) -> float:
+    if name.startswith("process_a"):
+        return config.process[int(name[len("process_a"):]) - 1]
+    if name.startswith("measurement_"):
+        return config.measurement[SENSORS.index(name[len("measurement_"):])]
+    return float(getattr(config, name))
+
+
+@dataclass(frozen=True)
+class KalmanSpace:
+    """The kalman codec: genes, decode, encode, key, the space file, seeds."""
+
+    ranges: tuple[tuple[str, float, float], ...] = KALMAN_GENES
+    genes: GeneSpace = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "genes", GeneSpace(tuple(Gene(n, "log", lo, hi) for n, lo, hi in self.ranges)))
+
+    def decode(self, genome: Sequence[float]) -> KalmanConfig:
+        g = self.genes.check_genome(genome)
+        return KalmanConfig().with_genes({n: float(v) for n, v in zip(self.genes.names, g)})
+
+    def encode(self, config: KalmanConfig) -> np.ndarray:
+        if not isinstance(config, KalmanConfig):
+            raise ConfigError(f"a kalman space encodes kalman configs, got a {type(config).__name__}")
+        base = KalmanConfig()
+        fixed = replace(config, provenance=()).with_genes({n: _value(base, n) for n in self.genes.names})
+        if fixed != base:
+            raise ConfigError("this kalman space fixes the filter's structure at the defaults; "
+                              "the config differs outside the deviations")
+        out = []
+        for gene in self.genes.genes:
+            v = _value(config, gene.name)
+            if not gene.contains(v):
+                raise ConfigError(f"gene {gene.name}: {v!r} is outside the space's range [{gene.low:g}, {gene.high:g}]")
+            out.append(v)
+        return np.array(out, dtype=float)
+
+    def key(self, genome: Sequence[float]) -> str:
+        return repr(tuple(float(v) for v in genome))
+
+    def seeds(self) -> list[np.ndarray]:
+        """The default config (the first round's medium tuning), when the space holds it."""
+        try:
+            return [self.encode(KalmanConfig())]
+        except ConfigError:
+            return []
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"family": FAMILY, "ranges": {n: [float(lo), float(hi)] for n, lo, hi in self.ranges}}
+
+    @staticmethod
+    def from_dict(data: Any, source: str = "<space>") -> "KalmanSpace":
+        if not isinstance(data, dict) or data.get("family") != FAMILY:
+            raise ConfigError(f"{source}: family: not a kalman space")
+        unknown = set(data) - {"family", "ranges"}
+        if unknown:
+            raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r} (known: family, ranges)")
+        given = data.get("ranges", {})
+        if not isinstance(given, dict):
+            raise ConfigError(f"{source}: [ranges] must be a table")
+        known = {n: (lo, hi) for n, lo, hi in KALMAN_GENES}
+        for k, v in given.items():
+            if k not in known:
+                raise ConfigError(f"{source}: [ranges] unknown gene {k!r} (known: {', '.join(known)})")
+            msg = _RANGE.error(v) if isinstance(v, list) else "must be a [low, high] pair"
+            if msg:
+                raise ConfigError(f"{source}: [ranges] {k} {msg}")
+        return KalmanSpace(tuple((n, *(float(x) for x in given.get(n, known[n]))) for n in known))
