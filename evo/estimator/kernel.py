@@ -25,9 +25,6 @@ from __future__ import annotations
 
 import math
 
-import warnings
-
-import numba
 import numpy as np
 
 from evo.arm.sensor import G
@@ -51,25 +48,7 @@ BLOCK_LO = (L1_, F2_, H_)                    # first field of each sensor's bloc
 U_, O_, OP_, L0_, V0_, PC_, PS_, PCT_, PST_ = 0, 9, 18, 27, 36, 45, 52, 59, 60
 NCTX = 61
 
-def _can_cache() -> bool:
-    """Whether numba can keep compiled code on disk for this module (in its __pycache__ or
-    numba's user cache folder). A read-only install cannot: then compile in memory on each
-    start, with one warning, instead of failing."""
-    def probe() -> None:
-        pass
-    try:
-        numba.njit(cache=True)(probe)
-        return True
-    except RuntimeError as exc:  # "cannot cache function ...: no locator available"
-        warnings.warn(f"evo: numba cannot write its cache ({exc}); compiling without a cache", stacklevel=2)
-        return False
-
-
-CACHE = _can_cache()
-_jit = numba.njit(cache=CACHE, nogil=True)
-# Helpers are inlined at numba level: calls passing arrays otherwise cost reference
-# counting that dwarfs the arithmetic.
-_inline = numba.njit(cache=CACHE, nogil=True, inline="always")
+from evo.jit import CACHE, inline as _inline, jit as _jit  # noqa: E402  (one place decides about the cache)
 
 
 @_inline

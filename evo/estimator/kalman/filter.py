@@ -23,13 +23,12 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-import numba
 import numpy as np
 
 from evo.estimator.kalman.linalg import cholesky, chol_solve, make_pd
 from evo.estimator.kalman.model import readings
 
-_jit = numba.njit(cache=True, nogil=True)
+from evo.jit import jit as _jit  # noqa: E402  (the cache decision is evo.jit's)
 
 SAT_KEEP, SAT_DROP, SAT_ONESIDED = 0, 1, 2
 #: Memory slots: last frame time, frames seen, covariance repairs.

@@ -7,9 +7,8 @@ from __future__ import annotations
 
 import math
 
-import numba
 
-_jit = numba.njit(cache=True, nogil=True)
+from evo.jit import jit as _jit  # noqa: E402  (the cache decision is evo.jit's)
 
 
 @_jit

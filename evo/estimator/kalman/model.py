@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from evo.arm.geometry import ArmGeometry
 from evo.arm.kinematics import _RZ90
 from evo.arm.sensor import G
 
-_jit = numba.njit(cache=True, nogil=True)
+from evo.jit import jit as _jit  # noqa: E402  (the cache decision is evo.jit's)
 
 # Component pairs (u, w) each elementary rotation mixes (evo.arm.rotations.PAIRS).
 X_U, X_W, Y_U, Y_W, Z_U, Z_W = 1, 2, 0, 2, 0, 1

@@ -1,0 +1,33 @@
+"""numba compilation for every hot loop of evo (the climber's kernel, the kalman filter):
+one place that decides whether compiled code is cached on disk.
+
+numba keeps compiled code in the package's ``__pycache__`` or its user cache folder; a
+read-only install has neither, and ``njit(cache=True)`` then fails at import. Here that is
+probed once: without a writable cache, evo compiles in memory on each start, with one
+warning, instead of failing (docs/reliability.md).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numba
+
+
+def _can_cache() -> bool:
+    def probe() -> None:
+        pass
+    try:
+        numba.njit(cache=True)(probe)
+        return True
+    except RuntimeError as exc:  # "cannot cache function ...: no locator available"
+        warnings.warn(f"evo: numba cannot write its cache ({exc}); compiling without a cache", stacklevel=2)
+        return False
+
+
+CACHE: bool = _can_cache()
+#: A compiled function (nopython, releases the GIL).
+jit = numba.njit(cache=CACHE, nogil=True)
+#: A compiled helper inlined into its callers at numba level: calls passing arrays otherwise
+#: cost reference counting that dwarfs the arithmetic.
+inline = numba.njit(cache=CACHE, nogil=True, inline="always")
