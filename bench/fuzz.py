@@ -24,7 +24,7 @@ def main() -> int:
     p.add_argument("--only", default=None, help="comma-separated reader names")
     args = p.parse_args()
     rs = [r for r in readers() if args.only is None or r.name in args.only.split(",")]
-    per = max(1, args.count // len(rs))
+    per = max(1, -(-args.count // len(rs)))  # at least --count in all
     total, failures = 0, 0
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
