@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
-from typing import Any
+from typing import Any, Callable
 
 from evo.arm.geometry import ArmGeometry
 from evo.cli.common import geometry_from_args, read_config
@@ -42,3 +42,25 @@ def load(path: str) -> tuple[Any, str]:
 def session_geometry(args: argparse.Namespace, side: str) -> ArmGeometry:
     return replace(geometry_from_args(args), side=side)
 
+
+
+def session_stream(folder: str, tick: float, args: argparse.Namespace, say: Callable[[str], None] = print):
+    """A session as the estimator sees it: read and validated (:func:`evo.live.session.read_session`),
+    frames at ``tick`` through each unit's calibration and axis map
+    (:func:`evo.live.frames.session_frames`), and the arm (the geometry flags on the session's
+    side). The reader's warnings (a truncated last line) and the gaps are said, not fatal.
+    One path for ``evo replay`` and ``evo view --session``.
+
+    Returns:
+        (session, frames, gaps, geometry).
+    """
+    from evo.live.frames import session_frames
+    from evo.live.session import read_session
+
+    session = read_session(folder)
+    for w in session.warnings:
+        say(f"warning: {w}")
+    frames, gaps = session_frames(session, tick)
+    for g in gaps:
+        say(f"gap: {g}")
+    return session, frames, gaps, session_geometry(args, session.side)

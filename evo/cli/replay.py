@@ -5,12 +5,10 @@ from __future__ import annotations
 import argparse
 import time
 
-
 from evo.cli.common import add_geometry_args, check_output, write_angles
-from evo.cli.livecommon import load, session_geometry
+from evo.cli.livecommon import load, session_stream
 from evo.estimator.registry import make_estimator
-from evo.live.frames import DEFAULT_TICK, session_frames
-from evo.live.session import read_session
+from evo.live.frames import DEFAULT_TICK
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,13 +32,7 @@ def run(args: argparse.Namespace) -> int:
     out = check_output(args.output, (".csv", ".parquet"))
     config, line = load(args.config)
     print(line)
-    session = read_session(args.session)
-    for w in session.warnings:
-        print(f"warning: {w}")
-    frames, gaps = session_frames(session, args.tick)
-    for g in gaps:
-        print(f"gap: {g}")
-    geometry = session_geometry(args, session.side)
+    session, frames, _, geometry = session_stream(args.session, args.tick, args)
     start = time.perf_counter()
     est = make_estimator(config, geometry).run(frames.t, frames.observed)
     took = time.perf_counter() - start

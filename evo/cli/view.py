@@ -2,8 +2,11 @@
 issue 10), in a window or saved as a PNG, GIF or MP4.
 
 Sources: a simulated scenario (the flags of ``evo simulate``), a motion-capture clip
-(``--mocap``), or a frames file (``--frames``). Recorded live sessions come in through
-:func:`evo.view.sources.session_source` once ``evo live`` records them.
+(``--mocap``), a frames file (``--frames``), or a recorded session (``--session``, from
+``evo record`` or ``evo live -o``; SPEC §7). A session's frames are built exactly as
+``evo replay`` builds them (:func:`evo.cli.livecommon.session_stream`) and have no truth
+(:func:`evo.view.sources.session_source`); a session registered by ``evo align --save``
+has, and is shown with it, on the truth's clock (:class:`evo.live.logs.LogSpec`).
 Everything is checked before anything is simulated, estimated or written.
 """
 
@@ -18,7 +21,7 @@ from evo.estimator import BASELINES
 from evo.view.errors import ViewError
 from evo.view.save import (DEFAULT_SIZE, animation_frames, check_frame, check_output, parse_size,
                            require_ffmpeg, save_animation, save_still)
-from evo.view.sources import Source, frames_source, scenario_source, scene_of, target_names
+from evo.view.sources import Source, frames_source, scenario_source, scene_of, session_source, target_names
 
 #: Backends that draw to files only.
 FILE_BACKENDS = frozenset({"agg", "pdf", "ps", "svg", "pgf", "cairo", "template"})
@@ -32,20 +35,26 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "units with their axes), the readings and each estimate's residual (observed minus the "
                     "readings expected from the estimated pose) as grouped x/y/z bars in g, and the "
                     "configuration plot (each angle over time, truth green, estimate red, a cursor at the "
-                    "current frame). Without truth (a frames file without angles), only the estimates, the "
-                    "readings and the residuals. In a window it plays at real time: space pause, left/right "
+                    "current frame). Without truth (a frames file without angles, a recorded session), only the "
+                    "estimates, the readings and the residuals. In a window it plays at real time: space pause, left/right "
                     "step, up/down faster/slower, pageup/pagedown jump 5 s, home/end, and a time slider. "
                     "With --save it writes a still (.png, at --frame or --time) or an animation (.gif, .mp4) "
                     "of --start..--end at --fps.",
         epilog="Examples: evo view --regime fast --seed 2 --duration 20 --config runs/fast/best.toml; "
                "evo view --mocap cmu_02_09_swordplay --config runs/all/best.toml --config "
                "runs/handset/static_smooth.toml --save sword.mp4 --start 2 --end 8; "
-               "evo view --frames slow.parquet --baseline gravity --save slow.png --time 3.5",
+               "evo view --frames slow.parquet --baseline gravity --save slow.png --time 3.5; "
+               "evo view --session take1 --config runs/all/best_export.toml --save take1.png --time 4",
     )
     src = p.add_argument_group("stream (default: a simulated scenario from the scenario flags)")
     one = src.add_mutually_exclusive_group()
     one.add_argument("--mocap", metavar="CLIP", help="a .bvh clip or a shipped clip's name (as evo simulate --mocap)")
     one.add_argument("--frames", metavar="FILE", help="a frames file (.parquet or .csv), e.g. from evo simulate")
+    one.add_argument("--session", metavar="DIR",
+                     help="a recorded session (evo record): estimates, readings and residuals; with its truth "
+                          "too if evo align --save registered it")
+    src.add_argument("--tick", type=float, default=None, metavar="S",
+                     help="a session's frame interval (default: 0.03 s, or the registration's)")
     src.add_argument("--arm", choices=("left", "right"), default="right", help="which arm of the clip (default: right)")
     src.add_argument("--clip-start", type=float, default=None, metavar="S", help="clip window start in seconds")
     src.add_argument("--clip-end", type=float, default=None, metavar="S", help="clip window end in seconds")
@@ -99,7 +108,37 @@ def window_backend() -> str:
     raise ViewError("no GUI toolkit for a window (install tkinter or PyQt): use --save FILE.png|.gif|.mp4")
 
 
+def session_source_from_args(args: argparse.Namespace) -> Source:
+    """A recorded session: frames as ``evo replay`` builds them, no truth; or, registered
+    (``evo align --save`` wrote align.json), the registered frames with the truth's angles."""
+    from pathlib import Path
+
+    from evo.cli.livecommon import session_stream
+    from evo.live.frames import DEFAULT_TICK
+    from evo.live.logs import ALIGN_FILE, LogSpec
+    from evo.live.session import read_session
+
+    folder = Path(args.session)
+    if args.tick is not None and not (0.001 <= args.tick <= 1.0):
+        raise ViewError(f"--tick must be between 0.001 and 1 s, got {args.tick:g}")
+    if (folder / ALIGN_FILE).is_file():
+        given = [f"--{k.replace('_', '-')}" for k in ("side", "upper_arm", "forearm") if getattr(args, k) is not None]
+        if given:
+            raise ViewError(f"{folder}: a registered session is drawn on its truth's arm; drop {', '.join(given)}")
+        for w in read_session(folder).warnings:  # the reader's checks and warnings, as replay says them
+            print(f"warning: {w}")
+        scenario = LogSpec(str(folder), tick=args.tick).simulate()
+        print(f"{folder}: registered session ({ALIGN_FILE}): shown with its truth, on the truth's clock")
+        return Source(frames=scenario.frames, geometry=scenario.geometry, label=f"session {folder.name} (registered)")
+    _, frames, _, geometry = session_stream(str(folder), args.tick or DEFAULT_TICK, args)
+    return session_source(frames, geometry, label=f"session {folder.name}")
+
+
 def source_from_args(args: argparse.Namespace) -> Source:
+    if args.tick is not None and args.session is None:
+        raise ViewError("--tick is a session's frame interval: it needs --session DIR")
+    if args.session is not None:
+        return session_source_from_args(args)
     if args.frames is not None:
         return frames_source(args.frames, geometry_from_args(args))
     if args.mocap is not None:

@@ -29,15 +29,15 @@ from typing import ClassVar
 
 import numpy as np
 
-from evo.arm.geometry import DEFAULT_GEOMETRY, SENSOR_NAMES
+from evo.arm.geometry import DEFAULT_GEOMETRY, SENSOR_NAMES, ArmGeometry
 from evo.arm.sensor import G
 from evo.fitness.scenario import Scenario
 from evo.fitness.source import cached
 from evo.live.axes import to_model
 from evo.live.errors import LiveError
 from evo.live.frames import DEFAULT_TICK, session_frames, tick_frames
-from evo.live.session import read_session
-from evo.live.truth import truth_of_file, truth_of_spec
+from evo.live.session import read_meta, read_session
+from evo.live.truth import truth_geometry, truth_of_file, truth_of_spec
 from evo.live.virtual import draw_calibration, render_counts
 
 ALIGN_FILE = "align.json"
@@ -81,6 +81,17 @@ class LogSpec:
     def group(self) -> str:
         return "logs"
 
+    @property
+    def geometry(self) -> ArmGeometry:
+        """The true arm (the :class:`~evo.fitness.source.ScenarioSource` protocol): the truth's
+        arm on the session's side; :meth:`simulate` gives the estimator its ``nominal()``.
+        Read from the registration and the session's metadata only (no samples, no frames)."""
+        def compute() -> ArmGeometry:
+            reg = read_registration(Path(self.folder))
+            side = read_meta(Path(self.folder))["side"]
+            return replace(truth_geometry(reg["truth"], reg["arm"], DEFAULT_GEOMETRY), side=side)
+        return cached(self, "_geometry", compute)
+
     def key(self) -> str:
         """A digest of the spec and the session's files (read once per object)."""
         def compute() -> str:
@@ -98,6 +109,7 @@ class LogSpec:
         tick = float(self.tick or reg["tick"])
         frames, _ = session_frames(session, tick, reg["maps"], span=tuple(reg["span"]))
         frames = replace(frames, angles=truth.angles(frames.t))
+        # truth.nominal is truth.geometry.nominal(), so this is self.geometry.nominal()
         return Scenario(spec=self, frames=frames, geometry=replace(truth.nominal, side=session.side))
 
 

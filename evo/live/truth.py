@@ -121,6 +121,18 @@ def truth_of_csv(path: Path, geometry: ArmGeometry, cutoff_hz: float = 6.0) -> T
     return Truth(motion, float(t[-1] - t0), geometry, geometry.nominal(), path.stem)
 
 
+def truth_geometry(path: str, arm: str, geometry: ArmGeometry) -> ArmGeometry:
+    """The true arm :func:`truth_of_file` gives for the same arguments, without building the
+    motion: a clip's fitted arm (its bone lengths, through the same mount draw as
+    :func:`truth_of_spec`), or ``geometry`` for a CSV of angles."""
+    from evo.mocap.scenario import MocapSpec
+
+    if str(path).endswith(".csv"):
+        return geometry
+    spec = MocapSpec(clip=str(path), arm=arm)
+    return misplace(spec.geometry, spec.noise, streams(spec.seed)[4])
+
+
 def truth_of_file(path: str, arm: str, geometry: ArmGeometry) -> Truth:
     """A BVH clip (shipped name or path; the existing mocap fit) or a CSV of t, a1..a7."""
     from evo.mocap.scenario import MocapSpec
