@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,9 @@ from evo.live.axes import parse_mounts
 from evo.live.live import LiveEstimator
 from evo.live.recorder import NullWriter, connect, record, session_meta
 from evo.live.session import SessionWriter, refuse_existing
+from evo.view.errors import ViewError
+from evo.view.live import LiveView
+from evo.view.liverun import Display, WindowDisplay, run_with_view
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -25,9 +29,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Open three WiiMotes (or --virtual ones), build a frame every tick from each unit's latest "
                     "sample and run the estimator with the given configuration (what evo export writes, "
                     "unchanged); print the pose (degrees) and, at the end, the 99th-percentile latency from a "
-                    "tick to its estimate. -o also records the session.",
+                    "tick to its estimate. -o also records the session. --view shows the running estimate in "
+                    "the live view (skeleton, readings and residuals, the last 10 s of angles); display frames "
+                    "are dropped when drawing is slow, estimates never.",
         epilog="Examples: evo live --config runs/all/best_export.toml --side right\n"
-               "          evo live --config runs/all/best_export.toml --virtual sim:slow --duration 10",
+               "          evo live --config runs/all/best_export.toml --virtual sim:slow --duration 10\n"
+               "          evo live --config runs/all/best_export.toml --virtual cmu_02_09_swordplay --view",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--config", required=True, metavar="TOML", help="estimator configuration (e.g. from evo export)")
@@ -36,13 +43,36 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="seconds to run (default: until Ctrl-C; with --virtual: the scenario's length)")
     p.add_argument("--print-every", type=float, default=0.5, metavar="S", help="pose line interval (default: 0.5)")
     p.add_argument("-o", "--output", default=None, metavar="SESSION", help="also record the session here")
+    p.add_argument("--view", action="store_true",
+                   help="show the running estimate in a window (needs a display; see evo view)")
+    p.add_argument("--view-fps", type=float, default=30.0, metavar="FPS",
+                   help="the view's most redraws per second (default: 30)")
     add_device_args(p, "three virtual WiiMotes playing this scenario: a shipped clip name, a .bvh path, or "
                        "sim:REGIME[:SEED]")
     add_geometry_args(p)
     p.set_defaults(run=run)
 
 
-def run(args: argparse.Namespace) -> int:
+def window_display() -> WindowDisplay:
+    """The window for --view, refused in one line before anything starts when there is no
+    display or no GUI toolkit (as ``evo view`` without ``--save``)."""
+    from evo.cli.view import has_display, window_backend
+
+    if not has_display():
+        raise ViewError("no display to open a window on: --view needs one (run without --view, or record "
+                        "with -o and watch it later with evo view --session)")
+    window_backend()
+    return WindowDisplay()
+
+
+def run(args: argparse.Namespace, display: Display | None = None) -> int:
+    """``evo live``; ``display`` replaces the window of ``--view`` (tests pass a headless one)."""
+    if not (0 < args.view_fps <= 120):
+        raise ViewError(f"--view-fps must be above 0 and at most 120, got {args.view_fps:g}")
+    if not args.view:
+        display = None
+    elif display is None:
+        display = window_display()
     config, line = load(args.config)
     if args.output:
         refuse_existing(Path(args.output), False)
@@ -63,20 +93,37 @@ def run(args: argparse.Namespace) -> int:
         duration = float(conn.spec.duration)
     last_print = [-math.inf]
     origin = conn.clock.now()
+    view = None
+    if display is not None:
+        view = LiveView(geometry, [Path(args.config).stem], display.figure(), display_fps=args.view_fps,
+                        label=f"live: {args.virtual or 'WiiMotes'}")
 
     def idle(now: float) -> None:
         pose = live.on_time(now)
+        if pose is not None and view is not None:
+            view.push(live.last_t - origin, live.last_readings, {view.names[0]: pose})  # never draws
         if pose is not None and now - last_print[0] >= args.print_every:
             last_print[0] = now
             print(f"t {live.last_t - origin:8.2f} s  " + " ".join(f"a{i + 1} {np.degrees(a):7.1f}" for i, a in enumerate(pose)),
                   flush=True)
 
-    record(conn, writer, duration=duration, on_sample=live.on_sample, on_idle=idle,
-           progress=lambda s: print(s, file=sys.stderr, flush=True) if "DOWN" in s or ":" in s.split("|")[0] else None,
-           poll_sleep=0.0005)
+    def loop(stop=None) -> None:
+        record(conn, writer, duration=duration, on_sample=live.on_sample, on_idle=idle,
+               progress=lambda s: print(s, file=sys.stderr, flush=True) if "DOWN" in s or ":" in s.split("|")[0] else None,
+               poll_sleep=0.0005, stop=stop)
+
+    started = time.perf_counter()
+    if view is None:
+        loop()
+    else:  # the loop in a worker thread, the display here (evo.view.liverun)
+        run_with_view(loop, view, display)
+    wall = time.perf_counter() - started
     n = len(live.latencies)
     late = sum(1 for x in live.latencies if x > args.tick)
     print(f"{n} estimates; latency from tick to estimate: median {1000 * np.median(live.latencies):.2f} ms, "
           f"99th percentile {1000 * live.p99():.2f} ms; {late} estimates later than one tick ({args.tick:g} s)"
           if n else "no estimate: not every unit sent a sample")
+    if view is not None:
+        print(f"view: {view.drawn} redraws ({view.drawn / max(wall, 1e-9):.1f}/s, at most {args.view_fps:g}/s) "
+              f"of {view.pushed} estimates; the others were dropped from the display only")
     return 0

@@ -34,6 +34,7 @@ class LiveEstimator:
     last_t: float = -np.inf
     latencies: list[float] = field(default_factory=list)
     poses: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    last_readings: np.ndarray | None = None  # the last frame's readings (3, 3), m/s² (for a view)
 
     def on_sample(self, role: str, s: Sample) -> None:
         g = self.calibrations[role].to_g(np.asarray(s.counts, dtype=float))
@@ -56,6 +57,7 @@ class LiveEstimator:
             return None  # no new sample since the last frame: nothing to estimate
         self.last_t = t
         readings = np.stack([self.latest[r][1] for r in ROLES])
+        self.last_readings = readings
         pose = self.estimator.step(t, readings)
         self.latencies.append(behind + (time.perf_counter() - start))
         self.poses.append((t, pose))

@@ -95,6 +95,7 @@ class LiveView:
         self.config = RollingConfigPlot(fig, grid[1], self.names, self.geometry, window_s)
         self.blitter = Blitter(fig, self.view.artists + self.config.artists)
         self._last_draw = -np.inf
+        self._next_draw = -np.inf  # the next display slot (wall clock)
         self._drawn_len = 0
         self.pushed = 0
         self.drawn = 0
@@ -145,10 +146,16 @@ class LiveView:
                          residuals=residuals)
         return data, t, est
 
-    def poll(self, now: float | None = None) -> bool:
-        """Redraw the newest frame if a display period has passed and a frame has come; True if drawn."""
+    def poll(self, now: float | None = None, flush: bool = True) -> bool:
+        """Redraw the newest frame if its display slot has come and a frame has come; True if drawn.
+
+        Slots are one display period apart on a fixed grid (a late redraw does not push the
+        next one back, which would lower the rate to below ``display_fps`` when the poller's
+        own period does not divide it); a redraw a whole period late restarts the grid at
+        itself, so there is no burst: redraws in any span T are fewer than T·display_fps + 2. ``flush``: run the GUI's
+        pending events (not from a GUI timer, whose event loop does it)."""
         now = self.clock() if now is None else now
-        if now - self._last_draw < self.period:
+        if now < self._next_draw:
             return False
         with self._lock:
             m = len(self._t)
@@ -158,7 +165,9 @@ class LiveView:
         self.view.show(data)
         self.view.clock.set_text(f"t {data.t:.3f} s  #{m - 1}")
         self.config.show(t, est)
-        self.blitter.update()
+        self.blitter.update(flush=flush)
+        late = now - self._next_draw
+        self._next_draw = (self._next_draw if late < self.period else now) + self.period
         self._last_draw, self._drawn_len = now, m
         self.drawn += 1
         self.drawn_frames.append(m - 1)
@@ -167,6 +176,10 @@ class LiveView:
     def start_timer(self) -> object:
         """Poll from the figure's GUI timer at the display rate (for a window); returns the timer."""
         timer = self.fig.canvas.new_timer(interval=5)  # GUI timers re-arm after the callback; poll holds the rate
-        timer.add_callback(self.poll)
+
+        def tick() -> None:  # returns None: matplotlib's timers drop a callback that returns 0 or False
+            self.poll(flush=False)
+
+        timer.add_callback(tick)
         timer.start()
         return timer
