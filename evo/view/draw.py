@@ -5,7 +5,7 @@ over time, truth green and estimate red, a vertical cursor at the current frame,
 shoulder's a1 at the bottom and the wrist's a7 at the top, as the thesis orders them).
 
 Everything that changes from frame to frame is an artist whose data is set in place
-(``set_data_3d``, ``set_height``, ``set_xdata``), so a window can redraw only those artists
+(``set_data_3d``, ``set_verts``, ``set_xdata``), so a window can redraw only those artists
 over a saved background (blitting, :class:`evo.view.blit.Blitter`); nothing is re-created per frame.
 """
 
@@ -16,6 +16,7 @@ from typing import Sequence
 
 import numpy as np
 from matplotlib.artist import Artist
+from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.gridspec import GridSpec, GridSpecFromSubplotSpec
 from matplotlib.transforms import Bbox
@@ -118,23 +119,28 @@ class PoseView:
 
 
 class SensorView:
-    """Grouped bars per sensor: the readings, then each estimate's residual, x y z each, in g."""
+    """Grouped bars per sensor: the readings, then each estimate's residual, x y z each, in g.
+
+    Each set's nine bars are one :class:`~matplotlib.collections.PolyCollection` (a bar is
+    the quadrilateral (x, 0) (x, h) (x + w, h) (x + w, 0)): one artist to redraw per set
+    instead of nine rectangles, a tenth of the bars' drawing time in the window.
+    """
+
+    WIDTH = 0.9
 
     def __init__(self, ax, estimate_names: Sequence[str]) -> None:
         self.ax = ax
         self.sets = ["readings", *estimate_names]
         self.x = bar_positions(len(self.sets))
-        self.bars: dict[str, list[list]] = {}  # set name -> [sensor][axis] rectangle
+        self.bars: dict[str, PolyCollection] = {}  # set name -> its 9 bars, sensor-major
         for b, name in enumerate(self.sets):
-            rects = []
-            for s in range(3):
-                # Residual bars: translucent, edged in their estimate's colour (no hatching:
-                # hatches cost a fifth of the window's frame rate).
-                cont = ax.bar(self.x[s, b], np.zeros(3), width=0.9, color=AXIS_COLOURS,
-                              edgecolor="black" if b == 0 else colour_of(b - 1), lw=0.6 if b == 0 else 1.6,
-                              alpha=1.0 if b == 0 else 0.55)
-                rects.append(list(cont.patches))
-            self.bars[name] = rects
+            # Residual bars: translucent, edged in their estimate's colour (no hatching:
+            # hatches cost a fifth of the window's frame rate).
+            coll = PolyCollection(self._verts(b, np.zeros((3, 3))), facecolors=list(AXIS_COLOURS) * 3,
+                                  edgecolors="black" if b == 0 else colour_of(b - 1),
+                                  linewidths=0.6 if b == 0 else 1.6, alpha=1.0 if b == 0 else 0.55)
+            ax.add_collection(coll, autolim=False)
+            self.bars[name] = coll
         ax.axhline(0, color="black", lw=0.6)
         ax.set_ylim(-BAR_LIMIT_G, BAR_LIMIT_G)
         ax.set_xlim(self.x.min() - 1, self.x.max() + 1)
@@ -150,20 +156,28 @@ class SensorView:
         ax.grid(axis="y", alpha=0.3)
         ax.set_title("readings x y z | residuals: observed − expected (g)", fontsize=9)
 
+    def _verts(self, b: int, values: np.ndarray) -> np.ndarray:
+        """The quadrilaterals (9, 4, 2) of set ``b``'s bars of heights ``values`` (3, 3)."""
+        x0 = self.x[:, b, :].reshape(9) - self.WIDTH / 2  # bars centred on their x, as ax.bar draws them
+        h = np.asarray(values, dtype=float).reshape(9)
+        v = np.zeros((9, 4, 2))
+        v[:, 0, 0] = v[:, 1, 0] = x0
+        v[:, 2, 0] = v[:, 3, 0] = x0 + self.WIDTH
+        v[:, 1, 1] = v[:, 2, 1] = h
+        return v
+
     @property
     def artists(self) -> list[Artist]:
-        return [r for rects in self.bars.values() for row in rects for r in row]
+        return list(self.bars.values())
 
     def show(self, readings: np.ndarray, residuals: dict[str, np.ndarray]) -> None:
         for name, values in (("readings", readings), *residuals.items()):
-            for s in range(3):
-                for j in range(3):
-                    # A negative height draws downwards from 0 (matplotlib Rectangle).
-                    self.bars[name][s][j].set_height(float(values[s, j]))
+            self.bars[name].set_verts(self._verts(self.sets.index(name), values))
 
     def heights(self, name: str) -> np.ndarray:
         """The drawn heights (3 sensors, 3 axes) of one set of bars, in g."""
-        return np.array([[r.get_height() for r in row] for row in self.bars[name]])
+        paths = self.bars[name].get_paths()
+        return np.array([p.vertices[1, 1] - p.vertices[0, 1] for p in paths]).reshape(3, 3)
 
 
 class ConfigPlot:
@@ -257,11 +271,14 @@ class ViewFigure:
 
     def dirty_boxes(self, t_from: float | None) -> list[Bbox]:
         """The screen boxes that change when the view moves from time ``t_from`` to the
-        shown frame (what a window needs to copy to the screen): every pose and bar axes,
-        the cursor's sweep and the figure's top strip (clock, status)."""
+        shown frame (what a window needs to copy to the screen): the top row (every pose and
+        bar axes, the figure's top strip with clock and status) and the cursor's sweep."""
         fig_box = self.fig.bbox
-        boxes = [p.ax.bbox for p in self.poses.values()] + [self.sensor.ax.bbox]
-        boxes.append(Bbox.from_extents(0, fig_box.y1 - 0.05 * fig_box.height, fig_box.x1, fig_box.y1))
+        top = [p.ax.bbox for p in self.poses.values()] + [self.sensor.ax.bbox]
+        top.append(Bbox.from_extents(0, fig_box.y1 - 0.05 * fig_box.height, fig_box.x1, fig_box.y1))
+        # One box for the whole top row: each copy to the screen has a fixed cost (TkAgg
+        # under Xvfb: five boxes 3.6 ms, their union 1.7 ms), and the row is nearly all dirty.
+        boxes = [Bbox.union(top)]
         if self.config is not None and self.k >= 0:
             t = float(self.scene.t[self.k])
             boxes.append(self.config.cursor_box(t if t_from is None else t_from, t))

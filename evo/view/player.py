@@ -14,6 +14,7 @@ Keys: space pause/play · right/left one frame (pauses) · up/down or +/- faster
 
 from __future__ import annotations
 
+import gc
 import time as _time
 from dataclasses import dataclass, field
 
@@ -124,7 +125,10 @@ class Player:
         self.slider.on_changed(self._on_slider)
         self.status = self.fig.text(0.99, 0.975, "", ha="right", va="top", fontsize=8)
         self.fig.text(0.99, 0.003, KEYS_HELP, ha="right", va="bottom", fontsize=7, color="0.4")
-        slider_artists = [self.slider.poly, self.slider.valtext, getattr(self.slider, "_handle", None)]
+        # The clock text already shows the time: the slider's own value text is hidden, as
+        # re-rasterising it on every frame cost 2 ms (a tenth of a frame's CPU in the window).
+        self.slider.valtext.set_visible(False)
+        slider_artists = [self.slider.poly, getattr(self.slider, "_handle", None)]
         # The status changes only on a key press, which redraws the figure: not blitted.
         self.blitter = Blitter(self.fig, self.view.artists
                                + [a for a in slider_artists if a is not None])
@@ -133,6 +137,7 @@ class Player:
         # interval plus the drawing time: tick often and let _on_tick hold the display rate.
         self.period = 1.0 / display_fps
         self._last_draw = -np.inf
+        self._next_draw = -np.inf
         self.timer = self.fig.canvas.new_timer(interval=5)
         self.timer.add_callback(self._on_tick)
         self.fig.canvas.mpl_connect("close_event", lambda _event: self.timer.stop())
@@ -161,9 +166,13 @@ class Player:
             return
         now = _time.perf_counter()
         self.clock.tick(now)
-        if now - self._last_draw >= self.period:
-            if self._show():
-                self._last_draw = now
+        if now >= self._next_draw and self._show():
+            # Slots on a fixed grid: "a period after the last draw" lost the timer's 5 ms
+            # granularity on every frame (25.7 instead of 30 frames/s); a draw a whole period
+            # late restarts the grid, so there is no burst.
+            late = now - self._next_draw
+            self._next_draw = (self._next_draw if late < self.period else now) + self.period
+            self._last_draw = now
 
     def _show(self, force: bool = False) -> bool:
         """Draw the clock's frame if it is not the one shown (or ``force``); True if drawn."""
@@ -197,4 +206,8 @@ class Player:
         self.view.update(self.clock.frame)
         self.status.set_text(self._status_text())
         self.timer.start()
+        # Keep the figure's objects out of the cyclic GC's full collections, which take
+        # 100-250 ms over them and would freeze the playback (the process ends after this).
+        gc.collect()
+        gc.freeze()
         plt.show()
