@@ -32,6 +32,7 @@ from typing import Callable, Protocol, TypeVar
 from matplotlib.figure import Figure
 
 from evo.view.live import LiveView
+from evo.view.player import show_until_interrupted
 
 T = TypeVar("T")
 #: The thread switch interval while a view runs (s); CPython's default is 0.005.
@@ -115,7 +116,7 @@ class WindowDisplay:
         watch.add_callback(check)
         watch.start()
         fig.canvas.mpl_connect("close_event", lambda _event: request_stop())
-        plt.show()
+        show_until_interrupted(fig)  # Ctrl-C or SIGTERM close the window and stop the loop
 
 
 def run_with_view(work: Callable[[Callable[[], bool]], T], view: LiveView, display: Display) -> T:

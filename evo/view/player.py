@@ -101,6 +101,34 @@ class Clock:
         return True
 
 
+def show_until_interrupted(fig) -> None:
+    """``plt.show()``, ended by Ctrl-C or SIGTERM: their exceptions are raised in whatever
+    Python code runs, in a window that is a GUI callback, and Tk reports a callback's
+    exception and carries on (``Tk.report_callback_exception``), so the window never
+    closed. Here such an exception closes the window and is raised again after ``show``."""
+    import matplotlib.pyplot as plt
+
+    caught: list[BaseException] = []
+    get_widget = getattr(fig.canvas, "get_tk_widget", None)
+    if get_widget is not None:  # Tk backends; Qt and others let KeyboardInterrupt out of show
+        root = get_widget().winfo_toplevel()._root()
+        report = root.report_callback_exception
+
+        def on_error(kind, value, tb) -> None:
+            if caught:
+                return  # a callback that was already queued, on the closed window: ignore
+            if isinstance(value, KeyboardInterrupt):
+                caught.append(value)
+                plt.close("all")
+            else:
+                report(kind, value, tb)
+
+        root.report_callback_exception = on_error
+    plt.show()
+    if caught:
+        raise caught[0]
+
+
 class Player:
     """The view in a pyplot window, playing a scene.
 
@@ -200,9 +228,7 @@ class Player:
         return True
 
     def run(self) -> None:
-        """Show the window and play until it is closed."""
-        import matplotlib.pyplot as plt
-
+        """Show the window and play until it is closed (or Ctrl-C, or SIGTERM)."""
         self.view.update(self.clock.frame)
         self.status.set_text(self._status_text())
         self.timer.start()
@@ -210,4 +236,4 @@ class Player:
         # 100-250 ms over them and would freeze the playback (the process ends after this).
         gc.collect()
         gc.freeze()
-        plt.show()
+        show_until_interrupted(self.fig)
