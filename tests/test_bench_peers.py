@@ -1,0 +1,117 @@
+"""bench/peers.py (issue 12 item 1): its core loop on one tiny case, resume from its CSV,
+seeded peers, and the paired test of its report; and the CMA-ES strategy's own pieces
+(evo/search/cma.py; the shared strategy tests run on it in test_search_strategies.py)."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from evo.estimator.space import ClimberSpace
+from evo.search.cma import CmaEs, apply_margin, cma_constants
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_peers():
+    spec = importlib.util.spec_from_file_location("bench_peers", ROOT / "bench" / "peers.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_core_loop_runs_a_tiny_case_and_resumes_from_its_csv(tmp_path, monkeypatch):
+    pytest.importorskip("optuna")
+    peers = load_peers()
+    args = dict(strategies=["cma", "tpe"], regimes=["fast"], seeds=1, budget=16, count=1, duration=1.0,
+                n_jobs=1, batch=6, out=tmp_path)
+    rows = peers.run_all(**args, log=lambda m: None)
+    assert sorted(r["strategy"] for r in rows) == ["cma", "tpe"]
+    for r in rows:
+        assert len(r["scores"]) == r["evaluations"] == 16
+        assert all(math.isfinite(s) and s > 0 for s in r["scores"])
+        assert r["best"] == min(r["scores"])
+    back = peers.read_rows(tmp_path / "results.csv")
+    assert [b["scores"] for b in back] == [r["scores"] for r in rows]   # repr floats read back exactly
+
+    def refuse(*a, **k):
+        raise AssertionError("a finished case was run again")
+
+    monkeypatch.setattr(peers, "run_case", refuse)
+    again = peers.run_all(**args, log=lambda m: None)
+    assert [a["scores"] for a in again] == [r["scores"] for r in rows]
+
+
+def test_a_seeded_peer_repeats_itself():
+    pytest.importorskip("optuna")
+    from evo.fitness.scenarios import scenario_set
+    from evo.search.parallel import Evaluator
+
+    peers = load_peers()
+    space = ClimberSpace()
+    with Evaluator(scenario_set("train", "fast", count=1, duration=0.5)) as ev:
+        a = peers.run_case("tpe", 3, space, ev, 12, 4)
+        b = peers.run_case("tpe", 3, space, ev, 12, 4)
+        c = peers.run_case("tpe", 4, space, ev, 12, 4)
+    assert a == b and a != c
+
+
+def test_report_pairs_by_seed_and_reads_smaller_budgets_off_the_curve():
+    peers = load_peers()
+    rows = []
+    for seed in range(6):
+        rows.append({"strategy": "ga", "regime": "fast", "seed": seed, "scores": [1.0, 0.9, 0.8 + seed / 100]})
+        rows.append({"strategy": "pycma", "regime": "fast", "seed": seed, "scores": [1.1, 0.7, 0.7]})
+    table = peers.summary(rows, ["ga", "pycma"], ["fast"], [1, 3], "ga")
+    by = {(r[1], r[2]): r for r in table}
+    assert by[(1, "ga")][5] == 1.0 and by[(1, "pycma")][5] == 1.1
+    # pycma better on all 6 paired seeds at budget 3: exact two-sided p = 2 / 2**6
+    assert by[(3, "pycma")][8] == pytest.approx(2 / 64) and by[(3, "pycma")][9] == "pycma"
+    assert by[(1, "pycma")][9] == "ga"
+
+
+def test_evo_variant_names_set_parameters():
+    peers = load_peers()
+    assert peers.evo_variant("cma:margin=0:population=24") == ("cma", {"margin": 0, "population": 24})
+    assert peers.evo_variant("ga") == ("ga", {})
+
+
+# --- CMA-ES pieces ----------------------------------------------------------------------
+
+def test_cma_constants_match_hansen_defaults():
+    k = cma_constants(10, 10)
+    assert len(k.weights) == 5 and k.weights.sum() == pytest.approx(1.0)
+    assert np.all(np.diff(k.weights) < 0)
+    assert k.mueff == pytest.approx(1 / np.sum(k.weights ** 2))
+    assert 0 < k.c1 < 1 and 0 < k.cmu < 1 and k.c1 + k.cmu <= 1
+
+
+def test_margin_keeps_another_choice_reachable():
+    mean = np.array([0.95, 0.95, 0.3])
+    std = np.array([0.01, 0.01, 0.01])
+    bins = np.array([2.0, 0.0, 3.0])        # a binary gene, a numeric one, a 3-choice gene
+    out = apply_margin(mean, std, bins, alpha=0.01)
+    z = 2.3263478740408408                  # the 99 % normal quantile
+    assert out[0] == pytest.approx(0.5 + z * 0.01)      # pulled to within z std of the edge 0.5
+    assert out[1] == 0.95                                # numeric genes are left alone
+    assert out[2] == pytest.approx(1 / 3 - z * 0.01)    # nearest inner edge of bin [0, 1/3)
+    assert np.array_equal(apply_margin(mean, std, bins, 0.0), mean)
+
+
+def test_cma_restarts_double_the_population_and_stay_in_the_cube():
+    space = ClimberSpace(halvings=(4, 16)).genes
+    target = np.random.default_rng(1).random(space.dim)
+    s = CmaEs(space, seed=0, population=6, restart_after=2)
+    sizes = set()
+    for _ in range(30):
+        g = s.ask()
+        for x in g:
+            space.check_genome(x)
+        sizes.add(len(g))
+        s.tell(g, [float(np.sum((space.to_unit(x) - target) ** 2)) for x in g])
+    assert s.restarts >= 1 and {6, 12} <= sizes
+    assert np.all((s.mean >= 0) & (s.mean <= 1))
