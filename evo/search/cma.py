@@ -21,8 +21,14 @@ discrete gene is pulled towards its nearest inner bin edge until the marginal pr
 of sampling another bin is at least ``margin`` (default 1 / (dim λ), the paper's choice).
 This is the mean-correction half of CMAwM only (no change of C), a simplification.
 
-The first generation (the "init"): the seeds, then uniform draws, λ in all; the best of it
-becomes the initial mean (sigma0, C = I). Restarts (IPOP, Auger & Hansen 2005): after
+Start: without seeds, the mean is the centre of the cube (every on/off gene exactly at its
+edge, so both values are sampled equally) and the first generation is already CMA samples;
+with seeds (``evo evolve``'s hand-set configs), the first generation is the seeds then
+uniform draws, λ in all, and the best of it becomes the mean. sigma0 = 0.2, C = I. Measured
+on a cheap proxy (``bench/cma_proxy.py``: fast, 1 x 5 s, 240 evaluations, seeds 0-2),
+centre start with sigma0 0.2 gave mean best 0.421 m against 0.452-0.460 for a start at the
+best of a uniform first generation, 0.455 for sigma0 0.3, 0.432 for pycma and 0.458 for
+random search; mirroring at the faces instead of clipping was worse (0.455-0.459). Restarts (IPOP, Auger & Hansen 2005): after
 ``restart_after`` generations without a better best of the current restart (0: never), or
 once the step size has collapsed, the search starts again from a uniform point, with λ
 multiplied by ``ipop_factor``.
@@ -109,7 +115,7 @@ class CmaEs(Strategy):
     parameters = (
         Param("population", None, Interval(2, 100_000, integer=True),
               "samples per generation, λ (default: 4 + 3 ln genes)"),
-        Param("sigma0", 0.3, Interval(0.0, 1.0, lo_open=True), "initial step size in unit coordinates"),
+        Param("sigma0", 0.2, Interval(0.0, 1.0, lo_open=True), "initial step size in unit coordinates"),
         Param("margin", None, Interval(0.0, 0.5),
               "least probability that a choice gene leaves its bin (default: 1 / (genes λ); 0: off)"),
         Param("restart_after", 0, Interval(0, 100_000, integer=True),
@@ -131,8 +137,10 @@ class CmaEs(Strategy):
                               (g.high - g.low + 1 if g.kind == "int" else 0) for g in self.space.genes], dtype=float)
         self.lam = self.population        # current λ (grows at IPOP restarts)
         self.restarts = 0
-        self.mean: np.ndarray | None = None   # None: the init generation is next
+        self.mean: np.ndarray | None = None   # None: the init generation (of the seeds) is next
         self.sigma = self.sigma0
+        if not len(self.seeds):
+            self.mean = np.full(d, 0.5)       # no seeds: start at the cube's centre (measured better)
         self.cov, self.b, self.dvec = np.eye(d), np.eye(d), np.ones(d)
         self.ps, self.pc = np.zeros(d), np.zeros(d)
         self.gen = 0                      # generations since the last (re)start
