@@ -28,7 +28,7 @@ SPACE = CODEC.genes
 DEFAULT_SPACE = DEFAULT_CODEC.genes
 TARGET = np.random.default_rng(123).random(SPACE.dim)
 #: Small parameters per registered strategy for the shared tests (defaults otherwise).
-SMALL = {"ga": {"population": 10, "elite": 2}, "random": {"population": 7}}
+SMALL = {"ga": {"population": 10, "elite": 2}, "random": {"population": 7}, "cma": {"population": 8}}
 
 
 def objective(genome: np.ndarray) -> float:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from evo.errors import ConfigError
 from evo.search.base import Param, Strategy
+from evo.search.cma import CmaEs
 from evo.search.ga import GeneticAlgorithm
 from evo.search.random_search import RandomSearch
 
@@ -17,6 +18,7 @@ from evo.search.random_search import RandomSearch
 STRATEGIES: dict[str, type[Strategy]] = {s.name: s for s in (
     GeneticAlgorithm,
     RandomSearch,
+    CmaEs,
 )}
 DEFAULT_STRATEGY = "ga"
 
