@@ -11,10 +11,13 @@ and after every generation looks at the population (``ga.pop``, the ``population
   gene on which the whole population agrees; for each on/off gene, the generation from which
   it stays fixed and at which value.
 
+``--flip GENES``: each seed's best genome is scored again with each named choice gene
+changed (does the stall hinge on one discrete gene?).
+
 The same seed gives the same run as ``bench/peers.py``'s ``ga`` row (the printed best can be
 checked against its results.csv).
 
-    python bench/ga_stall.py --regime medium --budget 480 --seeds 0,1,2
+    python bench/ga_stall.py --regime medium --budget 480 --seeds 0,1,2 --flip climber.stateless,dynamic.on
 """
 
 from __future__ import annotations
@@ -39,7 +42,21 @@ def population_stats(space, pop: np.ndarray, tol: float) -> tuple[float, np.ndar
     return float(std.mean()), fixed
 
 
-def run_seed(space: ClimberSpace, ev: Evaluator, seed: int, budget: int, tol: float) -> dict:
+def flipped(space: ClimberSpace, ev: Evaluator, genome: np.ndarray, names: list[str]) -> dict[str, float]:
+    """The score of ``genome`` with each named choice gene moved to each other choice."""
+    out = {}
+    for n in names:
+        i = space.genes.index(n)
+        for c in range(space.genes.genes[i].n_choices):
+            if c != genome[i]:
+                x = genome.copy()
+                x[i] = c
+                out[f"{n}={space.genes.genes[i].choices[c]}"] = x
+    return dict(zip(out, (r.score for r in ev.evaluate([space.decode(x) for x in out.values()]))))
+
+
+def run_seed(space: ClimberSpace, ev: Evaluator, seed: int, budget: int, tol: float,
+             flips: tuple[str, ...] = ()) -> dict:
     ga = GeneticAlgorithm(space.genes, seed=seed, key=space.key)
     genes = space.genes
     rows, fixed_since = [], {}
@@ -59,6 +76,7 @@ def run_seed(space: ClimberSpace, ev: Evaluator, seed: int, budget: int, tol: fl
                                                                                     "dynamic.alignment")]
     onoff = {genes.names[i]: (genes.genes[i].choices[int(ga.pop[0][i])], fixed_since.get(i)) for i in on_genes}
     return {"rows": rows, "onoff": onoff, "best": ga.best.score,
+            "flips": flipped(space, ev, np.array(ga.best.genome), list(flips)),
             "fixed_numeric": sum(1 for i in fixed_since if not genes.genes[i].categorical)}
 
 
@@ -71,13 +89,15 @@ def main() -> int:
     p.add_argument("--seeds", default="0,1,2")
     p.add_argument("--tol", type=float, default=0.02, help="unit std below which a numeric gene counts as fixed")
     p.add_argument("--n-jobs", type=int, default=2)
+    p.add_argument("--flip", default="", help="choice genes to flip in each seed's best, e.g. climber.stateless")
     args = p.parse_args()
+    flips = tuple(n for n in args.flip.split(",") if n)
     space = ClimberSpace()
     specs = scenario_set("train", args.regime, count=args.count, duration=args.duration)
     results = {}
     with Evaluator(specs, n_jobs=args.n_jobs) as ev:
         for seed in (int(s) for s in args.seeds.split(",")):
-            results[seed] = r = run_seed(space, ev, seed, args.budget, args.tol)
+            results[seed] = r = run_seed(space, ev, seed, args.budget, args.tol, flips)
             print(f"seed {seed}: best {r['best']:.4f}", file=sys.stderr, flush=True)
     gens = sorted({row[0] for r in results.values() for row in r["rows"]})
     pick = [g for g in gens if g in (1, 2, 3, 5, 8, 10, 12, 15) or g == gens[-1]]
@@ -96,6 +116,11 @@ def main() -> int:
     print(tabulate([[n, *(f"{r['onoff'][n][0]} @ {r['onoff'][n][1]}" for r in results.values())] for n in names]
                    + [["best", *(f"{r['best']:.4f}" for r in results.values())]],
                    headers=["gene", *(f"seed {s}" for s in results)], tablefmt="github"))
+    if flips:
+        keys = sorted({k for r in results.values() for k in r["flips"]})
+        print("\nthe best genome with one choice gene changed (score)")
+        print(tabulate([[k, *(f"{r['flips'][k]:.4f}" if k in r["flips"] else "(its value)" for r in results.values())]
+                        for k in keys], headers=["change", *(f"seed {s}" for s in results)], tablefmt="github"))
     return 0
 
 

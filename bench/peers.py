@@ -318,7 +318,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"peers: --budgets must be integers, got {args.budgets!r}", file=sys.stderr)
         return 2
     unknown = [s for s in strategies if evo_variant(s)[0] not in STRATEGIES and s not in PEERS]
-    if unknown or not budgets or budgets[0] < 1:
+    if (unknown and not args.report_only) or not budgets or budgets[0] < 1:
         print(f"peers: unknown strategy {unknown} (known: {', '.join([*STRATEGIES, *PEERS])}) or bad budgets",
               file=sys.stderr)
         return 2
