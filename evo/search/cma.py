@@ -24,11 +24,11 @@ This is the mean-correction half of CMAwM only (no change of C), a simplificatio
 Start: without seeds, the mean is the centre of the cube (every on/off gene exactly at its
 edge, so both values are sampled equally) and the first generation is already CMA samples;
 with seeds (``evo evolve``'s hand-set configs), the first generation is the seeds then
-uniform draws, λ in all, and the best of it becomes the mean. sigma0 = 0.2, C = I. Measured
-on a cheap proxy (``bench/cma_proxy.py``: fast, 1 x 5 s, 240 evaluations, seeds 0-2),
-centre start with sigma0 0.2 gave mean best 0.421 m against 0.452-0.460 for a start at the
-best of a uniform first generation, 0.455 for sigma0 0.3, 0.432 for pycma and 0.458 for
-random search; mirroring at the faces instead of clipping was worse (0.455-0.459). Restarts (IPOP, Auger & Hansen 2005): after
+uniform draws, λ in all, and the best of it becomes the mean. sigma0 = 0.2, C = I; see
+docs/search.md "Search power" for the measurements behind these choices (weak: 3 seeds,
+differences within the seeds' spread).
+
+Restarts (IPOP, Auger & Hansen 2005): after
 ``restart_after`` generations without a better best of the current restart (0: never), or
 once the step size has collapsed, the search starts again from a uniform point, with λ
 multiplied by ``ipop_factor``.
