@@ -184,10 +184,18 @@ def run_case(name: str, seed: int, space: ClimberSpace, evaluator: Evaluator, bu
 def read_rows(path: Path) -> list[dict]:
     if not path.exists():
         return []
+    from evo.errors import EvoError
+
     with path.open(newline="") as f:
         rows = list(csv.DictReader(f))
-    for r in rows:
-        r["scores"] = [float(v) for v in r["scores"].split()]
+    for line, r in enumerate(rows, start=2):
+        try:
+            r["scores"] = [float(v) for v in r["scores"].split()]
+            case_key(r)
+            if not r["scores"]:
+                raise ValueError("no scores")
+        except (KeyError, ValueError, TypeError, AttributeError) as exc:
+            raise EvoError(f"{path}: line {line}: not a row bench/peers.py writes ({type(exc).__name__}: {exc})") from None
     return rows
 
 
@@ -322,12 +330,27 @@ def main(argv: list[str] | None = None) -> int:
         print(f"peers: unknown strategy {unknown} (known: {', '.join([*STRATEGIES, *PEERS])}) or bad budgets",
               file=sys.stderr)
         return 2
+    from evo.errors import EvoError
+    from evo.fitness.scenarios import REGIMES
+
+    bad = [r for r in regimes if r not in REGIMES]
+    if bad or args.seeds < 1:
+        print(f"peers: --regimes must be among {', '.join(REGIMES)} (got {bad}) and --seeds >= 1", file=sys.stderr)
+        return 2
     if not args.report_only:
         args.out.mkdir(parents=True, exist_ok=True)
-        rows = run_all(strategies, regimes, args.seeds, budgets[-1], args.count, args.duration, args.n_jobs,
-                       args.batch, args.out, log=lambda m: print(m, file=sys.stderr, flush=True))
+        try:
+            rows = run_all(strategies, regimes, args.seeds, budgets[-1], args.count, args.duration, args.n_jobs,
+                           args.batch, args.out, log=lambda m: print(m, file=sys.stderr, flush=True))
+        except EvoError as exc:
+            print(f"peers: {exc}", file=sys.stderr)
+            return 2
     else:
-        rows = read_rows(args.out / "results.csv")
+        try:
+            rows = read_rows(args.out / "results.csv")
+        except EvoError as exc:
+            print(f"peers: {exc}", file=sys.stderr)
+            return 2
     rows = [r for r in rows if int(r["count"]) == args.count and float(r["duration"]) == args.duration
             and int(r["seed"]) < args.seeds]
     table = summary(rows, strategies, regimes, budgets, args.reference)

@@ -115,3 +115,19 @@ def test_cma_restarts_double_the_population_and_stay_in_the_cube():
         s.tell(g, [float(np.sum((space.to_unit(x) - target) ** 2)) for x in g])
     assert s.restarts >= 1 and {6, 12} <= sizes
     assert np.all((s.mean >= 0) & (s.mean <= 1))
+
+
+def test_bad_input_is_one_line_and_exit_2_and_writes_nothing(tmp_path, capsys):
+    peers = load_peers()
+    out = tmp_path / "o"
+    assert peers.main(["--strategies", "ga,nope", "--out", str(out)]) == 2
+    assert "unknown strategy ['nope']" in capsys.readouterr().err and not out.exists()
+    assert peers.main(["--regimes", "warp", "--out", str(out)]) == 2
+    assert "--regimes must be among" in capsys.readouterr().err and not out.exists()
+    out.mkdir()
+    (out / "results.csv").write_text("strategy,regime\nga,fast\n")
+    before = (out / "results.csv").read_bytes()
+    assert peers.main(["--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "results.csv: line 2: not a row bench/peers.py writes" in err and len(err.strip().splitlines()) == 1
+    assert (out / "results.csv").read_bytes() == before
