@@ -1,5 +1,6 @@
 """Search power against the real peers at an equal evaluation budget (issue 12 item 1;
-docs/search.md "Search power"; SPEC §6).
+docs/search.md "Search power"; SPEC §6). Over 300 lines because it holds one adapter per
+peer, the resumable results file and the report in one runnable script.
 
 Every optimiser sees x in [0, 1]^dim and the genome is ``space.genes.from_unit(x)`` (the
 climber's default space, :class:`~evo.estimator.space.ClimberSpace`), scored by evo's own
