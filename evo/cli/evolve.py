@@ -64,9 +64,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     g = p.add_argument_group("strategy parameters (each applies to the strategies named)")
     for name, decls in all_parameters().items():
         owner, param = decls[0]
-        default = "" if param.default is None else f"; default {param.default}"
+        per = ", ".join(f"{s}: {'derived' if p.default is None else p.default}" for s, p in decls)
         g.add_argument("--" + name.replace("_", "-"), dest=f"param_{name}", type=param.type, metavar="V",
-                       help=f"{param.help} ({', '.join(s for s, _ in decls)}{default})")
+                       help=f"{param.help} (default {per})")
     p.set_defaults(run=run)
 
 
