@@ -14,6 +14,7 @@ import numpy as np
 
 from evo.arm.geometry import DEFAULT_GEOMETRY, ArmGeometry
 from evo.estimator import kernel, reference
+from evo.estimator.family import stream_frame
 from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
 from evo.estimator.model import make_params
 
@@ -56,13 +57,9 @@ class Estimator:
         """Estimate the pose at time t from this frame's readings (3, 3) in m/s²."""
         if self.backend != "kernel":
             raise ValueError("streaming use needs the kernel backend")
-        r = np.asarray(readings, dtype=float).reshape(1, 3, 3)
-        if not np.all(np.isfinite(r)):
-            raise ValueError("readings must be finite numbers")
-        if self._last_t is not None and not t > self._last_t:
-            raise ValueError(f"frame times must increase: {t} after {self._last_t}")
+        ts, r = stream_frame(t, readings, self._last_t)
         self._last_t = float(t)
-        return kernel.estimate(np.array([t], dtype=float), r, self._params, self._memory)[0]
+        return kernel.estimate(ts, r, self._params, self._memory)[0]
 
     def run(self, t: np.ndarray, readings: np.ndarray) -> np.ndarray:
         """Estimate a whole stream from its start: angles (N, 7) for times (N,) and readings (N, 3, 3)."""

@@ -37,6 +37,17 @@ class StreamEstimator(Protocol):
         """Angles (N, 7) of a whole stream from its start."""
 
 
+def stream_frame(t: float, readings: np.ndarray, last_t: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """One streamed frame checked as every estimator's ``step`` checks it: readings (3, 3)
+    finite, time after the last one; as the (1,) and (1, 3, 3) arrays a batch call takes."""
+    r = np.asarray(readings, dtype=float).reshape(1, 3, 3)
+    if not np.all(np.isfinite(r)):
+        raise ValueError("readings must be finite numbers")
+    if last_t is not None and not t > last_t:
+        raise ValueError(f"frame times must increase: {t} after {last_t}")
+    return np.array([t], dtype=float), r
+
+
 class Codec(Protocol):
     """A family's search space: config <-> genome over a :class:`GeneSpace`."""
 

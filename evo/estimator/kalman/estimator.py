@@ -15,6 +15,7 @@ from evo.arm.geometry import DEFAULT_GEOMETRY, ArmGeometry
 from evo.arm.sensor import dequantise
 from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
 from evo.estimator.estimator import Estimator
+from evo.estimator.family import stream_frame
 from evo.estimator.kalman.config import KalmanConfig
 from evo.estimator.kalman.filter import M_N, M_REPAIRS, SAT_DROP, SAT_KEEP, SAT_ONESIDED, run_filter
 from evo.estimator.kalman.model import arm_numbers
@@ -100,13 +101,9 @@ class KalmanEstimator:
 
     def step(self, t: float, readings: np.ndarray) -> np.ndarray:
         """Estimate the pose at time t from this frame's readings (3, 3) in m/s²."""
-        r = np.asarray(readings, dtype=float).reshape(1, 3, 3)
-        if not np.all(np.isfinite(r)):
-            raise ValueError("readings must be finite numbers")
-        if self._last_t is not None and not t > self._last_t:
-            raise ValueError(f"frame times must increase: {t} after {self._last_t}")
+        ts, r = stream_frame(t, readings, self._last_t)
         self._last_t = float(t)
-        return self._filter(np.array([t], dtype=float), r)[0]
+        return self._filter(ts, r)[0]
 
     def run(self, t: np.ndarray, readings: np.ndarray) -> np.ndarray:
         """Estimate a whole stream from its start: angles (N, 7) for times (N,) and readings (N, 3, 3)."""
