@@ -12,13 +12,12 @@ import pandas as pd
 
 from evo.atomic import atomic_write_text
 from evo.cli.common import add_geometry_args, check_output
-from evo.cli.livecommon import load, session_geometry
+from evo.cli.livecommon import load, read_session_said, session_geometry
 from evo.estimator.registry import make_estimator
 from evo.fitness.frames import write_frames
 from evo.fitness.metrics import error_sums
 from evo.live.align import align, reading_residual
 from evo.live.frames import DEFAULT_TICK, session_frames
-from evo.live.session import read_session
 from evo.live.truth import truth_of_file
 
 ALIGN_FILE = "align.json"
@@ -57,9 +56,7 @@ def run(args: argparse.Namespace) -> int:
     out = check_output(args.output, (".parquet", ".csv"))
     config, line = load(args.config)
     print(line)
-    session = read_session(args.session)
-    for w in session.warnings:
-        print(f"warning: {w}")
+    session = read_session_said(args.session)
     if args.truth is None:
         geometry = session_geometry(args, session.side)
         frames, gaps = session_frames(session, args.tick)

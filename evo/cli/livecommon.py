@@ -44,6 +44,17 @@ def session_geometry(args: argparse.Namespace, side: str) -> ArmGeometry:
 
 
 
+def read_session_said(folder: str, say: Callable[[str], None] = print):
+    """A session read and validated (:func:`evo.live.session.read_session`), its reader's
+    warnings (a truncated last line) said, not fatal."""
+    from evo.live.session import read_session
+
+    session = read_session(folder)
+    for w in session.warnings:
+        say(f"warning: {w}")
+    return session
+
+
 def session_stream(folder: str, tick: float, args: argparse.Namespace, say: Callable[[str], None] = print):
     """A session as the estimator sees it: read and validated (:func:`evo.live.session.read_session`),
     frames at ``tick`` through each unit's calibration and axis map
@@ -55,11 +66,8 @@ def session_stream(folder: str, tick: float, args: argparse.Namespace, say: Call
         (session, frames, gaps, geometry).
     """
     from evo.live.frames import session_frames
-    from evo.live.session import read_session
 
-    session = read_session(folder)
-    for w in session.warnings:
-        say(f"warning: {w}")
+    session = read_session_said(folder, say)
     frames, gaps = session_frames(session, tick)
     for g in gaps:
         say(f"gap: {g}")
