@@ -10,6 +10,9 @@ calculations"; SPEC §2 with errata E1 and E2).
     O1 = R(J1) T1, O2 = R(J1 J2) T2,  O3 = R(J1 J2 J3 W3) T3    (Tn: mount tilt, identity nominally)
     elbow = J1 B1 o, wrist = J1 B1 J2 B2 o, tip = L3 + R(J1 J2 J3 W3) (0, object_length, 0)
 
+:func:`sensor_angular_velocity` gives each unit's angular velocity in its own frame, exact
+from the angles and their rates ([ω]× = Oᵀ dO/dt: what a gyro on the unit measures).
+
 A right arm is the left arm mirrored in Y: positions M p and frames M O M with
 M = diag(1, -1, 1), so its readings are the left arm's with Y negated.
 All functions take stacks of poses, shape (N, 7), and are vectorised over N.
@@ -174,3 +177,56 @@ def sensor_readings(
     """
     a, da, dda = (np.ascontiguousarray(_as_poses(x).T) for x in (angles, rates, accels))
     return sensor_readings_first(a, da, dda, geometry, gravity).transpose(2, 1, 0).copy()
+
+
+#: The sensor frames' rotation chains (before the constant mounts, the hand's Rz(π/2) and the
+#: tilts): per sensor, (axis, coefficients c) with the factor's angle θ = c · a (issue 13).
+_UNIT = np.eye(7)
+_CHAINS: tuple[tuple[tuple[str, np.ndarray], ...], ...] = (
+    (("y", _UNIT[0]), ("x", _UNIT[1]), ("y", _UNIT[2] - _UNIT[0])),
+    (("y", _UNIT[0]), ("x", _UNIT[1]), ("y", _UNIT[2] - _UNIT[0]), ("z", _UNIT[3])),
+    (("y", _UNIT[0]), ("x", _UNIT[1]), ("y", _UNIT[2] - _UNIT[0]), ("z", _UNIT[3]),
+     ("y", _UNIT[4]), ("z", _UNIT[5]), ("x", _UNIT[6])),
+)
+_AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
+
+
+def _d_matrix(axis: str, angle: np.ndarray) -> np.ndarray:
+    """dR/dθ of the printed rotation matrix: R(θ + π/2) with its constant 1 made 0."""
+    d = rot.matrix(axis, angle + np.pi / 2)
+    i = _AXIS_INDEX[axis]
+    d[..., i, i] = 0.0
+    return d
+
+
+def sensor_angular_velocity(angles: np.ndarray, rates: np.ndarray, geometry: ArmGeometry) -> np.ndarray:
+    """Each sensor's angular velocity in its own frame, exact from the angles and their rates
+    (N, 7): ω with [ω]× = Oᵀ dO/dt, shape (N, 3 sensors, 3 axes), rad/s (what a gyroscope on the
+    unit measures; issue 13). The derivative of each frame's chain is the product rule over
+    its elementary rotations; a right arm is the mirrored left one."""
+    a, da = _as_poses(angles), _as_poses(rates)
+    consts = (_tilt(geometry.tilts[0]), _tilt(geometry.tilts[1]), _RZ90 @ _tilt(geometry.tilts[2]))
+    out = np.empty((len(a), 3, 3))
+    for k, (chain, tail) in enumerate(zip(_CHAINS, consts)):
+        theta = [a @ c for _, c in chain]
+        rate = [da @ c for _, c in chain]
+        mats = [rot.matrix(ax, th) for (ax, _), th in zip(chain, theta)]
+        o = mats[0]
+        for m in mats[1:]:
+            o = o @ m
+        do = np.zeros_like(o)
+        for j, ((ax, _), th, w) in enumerate(zip(chain, theta, rate)):
+            left = np.broadcast_to(np.eye(3), o.shape).copy()
+            for m in mats[:j]:
+                left = left @ m
+            right = np.broadcast_to(np.eye(3), o.shape).copy()
+            for m in mats[j + 1:]:
+                right = right @ m
+            do += left @ (_d_matrix(ax, th) * w[:, None, None]) @ right
+        o, do = o @ tail, do @ tail
+        if geometry.side == "right":
+            m = np.diag([1.0, -1.0, 1.0])
+            o, do = m @ o @ m, m @ do @ m
+        s = np.swapaxes(o, -1, -2) @ do
+        out[:, k] = 0.5 * np.stack([s[:, 2, 1] - s[:, 1, 2], s[:, 0, 2] - s[:, 2, 0], s[:, 1, 0] - s[:, 0, 1]], axis=1)
+    return out
