@@ -48,7 +48,7 @@ BLOCK_LO = (L1_, F2_, H_)                    # first field of each sensor's bloc
 U_, O_, OP_, L0_, V0_, PC_, PS_, PCT_, PST_ = 0, 9, 18, 27, 36, 45, 52, 59, 60
 NCTX = 61
 
-from evo.jit import CACHE, inline as _inline, jit as _jit  # noqa: E402  (one place decides about the cache)
+from evo.jit import inline as _inline, jit as _jit  # noqa: E402  (one place decides about the cache)
 
 
 @_inline

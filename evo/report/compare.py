@@ -26,7 +26,7 @@ from joblib import Parallel, delayed
 from evo.errors import ScenarioError
 from evo.schema import Interval, OneOf, check_fields, check_value
 from evo.estimator.registry import estimate
-from evo.fitness.fitness import AGGREGATE, AGGREGATES, FitnessResult, Objective, score_estimates
+from evo.fitness.fitness import AGGREGATE, FitnessResult, Objective, score_estimates
 from evo.fitness.metrics import frame_errors, wrap_angle
 from evo.fitness.scenario import REGIMES, Scenario
 from evo.fitness.scenarios import scenario_set

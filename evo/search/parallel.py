@@ -37,7 +37,7 @@ from typing import Any, Sequence
 
 from evo.errors import ConfigError
 from evo.schema import Interval, OneOf, check_fields
-from evo.fitness.fitness import AGGREGATE, AGGREGATES, FitnessResult, Objective, score
+from evo.fitness.fitness import AGGREGATE, FitnessResult, Objective, score
 from evo.fitness.scenario import Scenario
 
 BACKENDS: tuple[str, ...] = ("loky", "multiprocessing", "threading", "dask")

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -25,7 +25,7 @@ from evo import __version__
 from evo.errors import ConfigError, EvoError, ScenarioError
 from evo.estimator.family import Codec
 from evo.estimator.registry import DEFAULT_FAMILY, default_space, get_family, space_from_dict
-from evo.fitness.fitness import AGGREGATE, AGGREGATES, Objective
+from evo.fitness.fitness import AGGREGATE, Objective
 from evo.fitness.scenario import ScenarioSpec
 from evo.fitness.scenarios import SETS, scenario_set
 from evo.schema import Interval, IsBool, Matches, OneOf, check_fields
