@@ -42,6 +42,11 @@ class JointLimits:
 
 DEFAULT_LIMITS = JointLimits()
 
+#: The calibration pose (issue 13): upper arm and forearm hanging straight down, the held
+#: remote pointing forward (+x), horizontal. A stream that starts with it gives an
+#: estimator the arm's absolute heading, which accelerometers cannot see.
+CALIBRATION_POSE: tuple[float, ...] = (0.0, math.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0)
+
 
 @dataclass(frozen=True)
 class ArmGeometry:

@@ -15,6 +15,7 @@ from evo import __version__
 from evo.errors import EvoError
 from evo.estimator.registry import load_config, save_config
 from evo.search.folder import RunFolder
+from evo.fitness.scenarios import split_set
 from evo.search.settings import REGIMELESS_SETS
 
 
@@ -55,7 +56,7 @@ def exported_config(folder: Path, rank: int = 1) -> Any:
         config = codec.decode(row["genome"])
     except EvoError as exc:
         raise EvoError(f"{rf.file('hall_of_fame.csv')}: line {rank + 1}: {exc}") from None
-    trained = settings.scenario_set if settings.scenario_set in REGIMELESS_SETS else ",".join(settings.regimes)
+    trained = settings.scenario_set if split_set(settings.scenario_set)[0] in REGIMELESS_SETS else ",".join(settings.regimes)
     provenance = {
         "family": settings.estimator,
         "run": settings.name, "rank": str(rank), "generation": str(row["generation"]), "score": repr(row["score"]),

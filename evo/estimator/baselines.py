@@ -45,10 +45,10 @@ class ZerosEstimator:
     def reset(self) -> None:
         pass
 
-    def step(self, t: float, readings: np.ndarray) -> np.ndarray:
+    def step(self, t: float, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
         return np.zeros(7)
 
-    def run(self, t: np.ndarray, readings: np.ndarray) -> np.ndarray:
+    def run(self, t: np.ndarray, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
         return np.zeros((len(t), 7))
 
 

@@ -53,7 +53,7 @@ class Estimator:
         self._memory = kernel.new_memory(self._params)
         self._last_t: float | None = None
 
-    def step(self, t: float, readings: np.ndarray) -> np.ndarray:
+    def step(self, t: float, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
         """Estimate the pose at time t from this frame's readings (3, 3) in m/s²."""
         if self.backend != "kernel":
             raise ValueError("streaming use needs the kernel backend")
@@ -61,7 +61,7 @@ class Estimator:
         self._last_t = float(t)
         return kernel.estimate(ts, r, self._params, self._memory)[0]
 
-    def run(self, t: np.ndarray, readings: np.ndarray) -> np.ndarray:
+    def run(self, t: np.ndarray, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
         """Estimate a whole stream from its start: angles (N, 7) for times (N,) and readings (N, 3, 3)."""
         t = np.asarray(t, dtype=float)
         readings = np.asarray(readings, dtype=float)

@@ -25,15 +25,20 @@ from evo.search.genes import GeneSpace
 
 
 class StreamEstimator(Protocol):
-    """A causal estimator for one arm: ``step`` never looks at a later reading."""
+    """A causal estimator for one arm: ``step`` never looks at a later reading.
+
+    ``gyro`` is the MotionPlus rates (rad/s, each unit's own frame, shape (3, 3) a frame or
+    (N, 3, 3) a stream), or None for a stream without gyros; a frame whose gyro row is NaN
+    has none (a MotionPlus gap). An estimator that does not use gyros ignores them; one
+    whose config needs them refuses a stream without them (:func:`require_gyro`)."""
 
     def reset(self) -> None:
         """Forget the stream: the next frame is a first frame."""
 
-    def step(self, t: float, readings: np.ndarray) -> np.ndarray:
+    def step(self, t: float, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
         """The pose (7,) at time ``t`` from this frame's readings (3, 3) in m/s²."""
 
-    def run(self, t: np.ndarray, readings: np.ndarray) -> np.ndarray:
+    def run(self, t: np.ndarray, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
         """Angles (N, 7) of a whole stream from its start."""
 
 
@@ -46,6 +51,24 @@ def stream_frame(t: float, readings: np.ndarray, last_t: float | None) -> tuple[
     if last_t is not None and not t > last_t:
         raise ValueError(f"frame times must increase: {t} after {last_t}")
     return np.array([t], dtype=float), r
+
+
+def gyro_rows(gyro: np.ndarray | None, n: int) -> np.ndarray | None:
+    """A stream's gyro rates as an (n, 3, 3) float array (NaN rows: gaps), or None.
+    Infinite values are refused; NaN marks a frame without gyro."""
+    if gyro is None:
+        return None
+    g = np.asarray(gyro, dtype=float).reshape(n, 3, 3)
+    if np.any(np.isinf(g)):
+        raise ValueError("gyro rates must be finite numbers or NaN (no gyro in that frame)")
+    return g
+
+
+def require_gyro(gyro: np.ndarray | None, who: str) -> None:
+    """One clear line for a config with a gyro term given a stream without gyros."""
+    if gyro is None:
+        raise ValueError(f"{who} has a gyro term but the stream has no gyro columns "
+                         f"(record with a MotionPlus, or use a <set>+gyro scenario set)")
 
 
 class Codec(Protocol):

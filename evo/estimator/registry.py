@@ -131,4 +131,12 @@ def estimate(target: Any, scenario: Any) -> np.ndarray:
     """Angles (N, 7) of ``target`` (a config or a baseline name) over a scenario's stream:
     anything with ``frames.t``, ``frames.observed`` and the ``geometry`` the estimator assumes.
     The one path of the fitness, ``evo estimate``, ``evaluate``, ``compare`` and the live tools."""
-    return make_estimator(target, scenario.geometry).run(scenario.frames.t, scenario.frames.observed)
+    return estimate_frames(target, scenario.frames, scenario.geometry)
+
+
+def estimate_frames(target: Any, frames: Any, geometry: ArmGeometry) -> np.ndarray:
+    """Angles (N, 7) of a stream of frames (its readings and, if it has them, its gyro: a
+    family that knows no gyros still runs every stream without them)."""
+    est = make_estimator(target, geometry)
+    gyro = getattr(frames, "gyro", None)
+    return est.run(frames.t, frames.observed) if gyro is None else est.run(frames.t, frames.observed, gyro)

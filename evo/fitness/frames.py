@@ -2,8 +2,10 @@
 
 A frame holds a time, the true pose with its exact derivatives (where known), the exact
 readings in m/s², the WiiMote counts and the ``observed`` readings the estimator is given
-(dequantised counts, or noisy unquantised readings). Files are Parquet or CSV (by suffix),
-one row a frame, columns named below.
+(dequantised counts, or noisy unquantised readings). With a MotionPlus (issue 13) it also
+holds the gyro's exact rates (rad/s, each unit's own frame), its 14-bit counts, their
+slow-mode flags and the ``gyro`` rates the estimator is given. Files are Parquet or CSV (by
+suffix), one row a frame, columns named below.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import pandas as pd
 
 from evo.arm.geometry import ANGLE_NAMES
 from evo.atomic import atomic_path
+from evo.arm.gyro import check_counts, rate_from_counts
 from evo.arm.sensor import dequantise
 from evo.errors import FramesError, one_line
 
@@ -34,6 +37,11 @@ def sensor_columns(prefix: str) -> list[str]:
 READING_COLUMNS = sensor_columns("r")
 COUNT_COLUMNS = sensor_columns("c")
 OBSERVED_COLUMNS = sensor_columns("o")
+#: Gyro blocks: exact rates, 14-bit counts, slow-mode flags (1 slow, 0 fast), observed rates.
+RATE_TRUTH_COLUMNS = sensor_columns("w")
+GYRO_COUNT_COLUMNS = sensor_columns("gc")
+GYRO_SLOW_COLUMNS = sensor_columns("gs")
+GYRO_COLUMNS = sensor_columns("go")
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,6 +55,10 @@ class Frames:
     accels: np.ndarray | None = None
     readings: np.ndarray | None = None
     counts: np.ndarray | None = None
+    gyro: np.ndarray | None = None
+    gyro_truth: np.ndarray | None = None
+    gyro_counts: np.ndarray | None = None
+    gyro_slow: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -60,7 +72,10 @@ class Frames:
             if arr is not None:
                 cols.update({c: arr[:, i] for i, c in enumerate(names)})
         for names, arr in ((READING_COLUMNS, self.readings), (COUNT_COLUMNS, self.counts),
-                           (OBSERVED_COLUMNS, self.observed)):
+                           (OBSERVED_COLUMNS, self.observed), (RATE_TRUTH_COLUMNS, self.gyro_truth),
+                           (GYRO_COUNT_COLUMNS, self.gyro_counts),
+                           (GYRO_SLOW_COLUMNS, None if self.gyro_slow is None else self.gyro_slow.astype(np.uint8)),
+                           (GYRO_COLUMNS, self.gyro)):
             if arr is not None:
                 flat = arr.reshape(len(self.t), 9)
                 cols.update({c: flat[:, i] for i, c in enumerate(names)})
@@ -148,6 +163,7 @@ def frames_from_table(df: pd.DataFrame, path: Path | str = "<frames>") -> Frames
         else:
             raise FramesError(f"{path}: missing readings: need columns o1x..o3z, c1x..c3z or r1x..r3z")
     shape = (n, 3, 3)
+    gyro = _gyro_blocks(df, path, shape)
     return Frames(
         t=t,
         observed=observed.reshape(shape),
@@ -156,7 +172,36 @@ def frames_from_table(df: pd.DataFrame, path: Path | str = "<frames>") -> Frames
         accels=_block(df, ACCEL_COLUMNS, path, False),
         readings=None if readings is None else readings.reshape(shape),
         counts=None if counts is None else counts.reshape(shape).astype(np.uint8),
+        **gyro,
     )
+
+
+def _gyro_blocks(df: pd.DataFrame, path: Path, shape: tuple[int, int, int]) -> dict[str, np.ndarray | None]:
+    """The gyro blocks of a table (all None without gyro columns). The observed rates are
+    the ``go*`` columns if present, else the counts ``gc*`` through their flags ``gs*``."""
+    truth = _block(df, RATE_TRUTH_COLUMNS, path, False)
+    counts = _block(df, GYRO_COUNT_COLUMNS, path, False)
+    slow = _block(df, GYRO_SLOW_COLUMNS, path, False)
+    observed = _block(df, GYRO_COLUMNS, path, False)
+    if counts is not None:
+        bad = check_counts(counts)
+        if len(bad):
+            raise FramesError(f"{path}: row {bad[0][0] + 1}, column {GYRO_COUNT_COLUMNS[bad[0][1]]}: "
+                              f"gyro counts are integers 0..16383")
+        if slow is None:
+            raise FramesError(f"{path}: gyro counts without their slow-mode flags: need columns "
+                              f"{GYRO_SLOW_COLUMNS[0]}..{GYRO_SLOW_COLUMNS[-1]}")
+    if slow is not None:
+        bad = np.argwhere((slow != 0) & (slow != 1))
+        if len(bad):
+            raise FramesError(f"{path}: row {bad[0][0] + 1}, column {GYRO_SLOW_COLUMNS[bad[0][1]]}: "
+                              f"slow-mode flags are 0 or 1")
+    if observed is None and counts is not None:
+        observed = rate_from_counts(counts, slow)
+    def shaped(a, dtype=None):
+        return None if a is None else (a.reshape(shape) if dtype is None else a.reshape(shape).astype(dtype))
+    return {"gyro": shaped(observed), "gyro_truth": shaped(truth),
+            "gyro_counts": shaped(counts, np.uint16), "gyro_slow": shaped(slow, bool)}
 
 
 def read_frames(path: Path) -> Frames:

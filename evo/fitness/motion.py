@@ -72,3 +72,14 @@ def evaluate_plan(plan: MovementPlan, t: np.ndarray) -> tuple[np.ndarray, np.nda
     delta = plan._delta_t[:, idx]
     inv_t = 1.0 / T
     return s + delta * h, delta * (h1 * inv_t), delta * (h2 * inv_t * inv_t)
+
+
+def with_calibration(plan: MovementPlan, pose: np.ndarray, hold: float) -> MovementPlan:
+    """The plan held at ``pose`` for ``hold`` seconds, then its movements from ``pose`` on
+    (the first movement starts from it instead of its drawn start; issue 13). The motion
+    keeps its duration: movements past the end are simply not reached."""
+    starts = np.concatenate([[0.0], plan.starts + hold])
+    durations = np.concatenate([[hold], plan.durations])
+    poses_from = np.vstack([pose, pose, plan.poses_from[1:]])
+    poses_to = np.vstack([pose, plan.poses_to])
+    return MovementPlan(starts=starts, durations=durations, poses_from=poses_from, poses_to=poses_to)

@@ -11,6 +11,12 @@ Other scenario sources (motion-capture clips, :mod:`evo.mocap.scenario`) sense t
 motions with the same model through this module's public functions: :func:`streams` (the
 seeded generators), :func:`misplace` (mount errors), :func:`frame_times` and :func:`sense`
 (readings, counts and noise of a motion with known angles and derivatives).
+
+Gyros (issue 13): a spec with ``gyro`` set also senses each unit's angular velocity through
+the MotionPlus model (:mod:`evo.arm.gyro`) from a sixth, separate stream, so a spec with and
+without gyros gives the same motion, readings and counts. ``calibration`` seconds at the
+start hold :data:`~evo.arm.geometry.CALIBRATION_POSE` (the documented start-of-stream
+reference: arm hanging at rest, the remote pointing forward), then the motion starts from it.
 """
 
 from __future__ import annotations
@@ -21,13 +27,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from evo.arm.geometry import ArmGeometry
-from evo.arm.kinematics import sensor_readings_first
+from evo.arm.geometry import CALIBRATION_POSE, ArmGeometry
+from evo.arm.gyro import counts_from_rate, rate_from_counts
+from evo.arm.kinematics import sensor_angular_velocity, sensor_readings_first
 from evo.arm.sensor import COUNTS_PER_G, G, counts_float, dequantise
 from evo.errors import ScenarioError
 from evo.schema import Interval, check_fields
 from evo.fitness.frames import Frames
-from evo.fitness.motion import evaluate_plan, plan_movements
+from evo.fitness.motion import evaluate_plan, plan_movements, with_calibration
 from evo.fitness.source import cached
 
 #: Movement-time ranges (seconds) of the motion-speed regimes (SPEC §4).
@@ -55,7 +62,11 @@ NOISE_CONSTRAINTS = {
 SPEC_CONSTRAINTS = {
     "seed": Interval(0, 2**63 - 1, integer=True), "movement_time": Interval(0.05, 30.0),
     "duration": Interval(0.0, 86_400.0, lo_open=True), "dt": Interval(1e-4, 1.0),
-    "jitter": Interval(0.0, 0.5, hi_open=True),
+    "jitter": Interval(0.0, 0.5, hi_open=True), "calibration": Interval(0.0, 60.0),
+}
+#: Declared ranges of the gyro's noise (deg/s, deg/s per √s): the fast range ends near 2259 deg/s.
+GYRO_CONSTRAINTS = {
+    "zero_offset": Interval(0.0, 2000.0), "noise": Interval(0.0, 2000.0), "drift": Interval(0.0, 100.0),
 }
 #: The largest scenario simulated (about 100 bytes a frame: a day at 30 ms is 2.9 M frames).
 MAX_FRAMES = 1e8
@@ -86,6 +97,34 @@ class NoiseSpec:
 
 
 @dataclass(frozen=True)
+class GyroSpec:
+    """A MotionPlus on every unit, and its noise (issue 13): each counterpart of a
+    :class:`NoiseSpec` field, in deg/s (the count scale changes with the range).
+
+    Attributes:
+        quantise: the estimator sees the rates of 14-bit counts (True) or exact rates plus noise.
+        zero_offset: each unit's per-axis bias, uniform in ±zero_offset deg/s.
+        noise: standard deviation of per-sample white noise (deg/s).
+        drift: the bias's random walk, deg/s per √s.
+    """
+
+    quantise: bool = True
+    zero_offset: float = 0.0
+    noise: float = 0.0
+    drift: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_fields({k: getattr(self, k) for k in GYRO_CONSTRAINTS}, GYRO_CONSTRAINTS, "gyro", ScenarioError)
+
+
+def spec_repr(spec: object) -> str:
+    """The repr a spec's key digests: fields added for gyros are left out at their defaults,
+    so every key from before them is unchanged."""
+    text = repr(spec)
+    return text.replace(", gyro=None", "").replace(", calibration=0.0)", ")")
+
+
+@dataclass(frozen=True)
 class ScenarioSpec:
     """Everything a simulated scenario depends on.
 
@@ -99,6 +138,8 @@ class ScenarioSpec:
         noise: the noise sources.
         geometry: the true arm; the estimator is given ``geometry.nominal()``.
         name: a label for tables; not part of the simulation.
+        gyro: a MotionPlus on each unit (None: accelerometers only).
+        calibration: seconds held in the calibration pose at the start (0: none).
     """
 
     seed: int = 0
@@ -110,6 +151,8 @@ class ScenarioSpec:
     noise: NoiseSpec = field(default_factory=NoiseSpec)
     geometry: ArmGeometry = field(default_factory=ArmGeometry)
     name: str = ""
+    gyro: GyroSpec | None = None
+    calibration: float = 0.0
 
     def __post_init__(self) -> None:
         values = {k: getattr(self, k) for k in SPEC_CONSTRAINTS}
@@ -146,7 +189,7 @@ class ScenarioSpec:
 
     def key(self) -> str:
         """A stable digest of the spec's content (for caches and file names), computed once."""
-        return cached(self, "_key", lambda: hashlib.sha256(repr(replace(self, name="")).encode()).hexdigest()[:16])
+        return cached(self, "_key", lambda: hashlib.sha256(spec_repr(replace(self, name="")).encode()).hexdigest()[:16])
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,6 +206,11 @@ class Scenario:
 
 def streams(seed: int) -> list[np.random.Generator]:
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
+
+
+def gyro_stream(seed: int) -> np.random.Generator:
+    """The gyro's own stream: the sixth child of the seed (the first five are unchanged)."""
+    return np.random.default_rng(np.random.SeedSequence(seed).spawn(6)[5])
 
 
 def misplace(geometry: ArmGeometry, noise: NoiseSpec, rng: np.random.Generator) -> ArmGeometry:
@@ -199,13 +247,41 @@ def sense(
     noise: NoiseSpec,
     unit_rng: np.random.Generator,
     sample_rng: np.random.Generator,
+    gyro: GyroSpec | None = None,
+    gyro_rng: np.random.Generator | None = None,
 ) -> Frames:
     """Readings, counts and observed readings of a motion with known angles (N, 7) and
-    their exact derivatives (the mocap path)."""
+    their exact derivatives (the mocap path); gyro blocks too with ``gyro`` and its stream."""
     def chunk(sl: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return tuple(np.ascontiguousarray(x[sl].T) for x in (angles, rates, accels))
 
-    return _sense_chunks(t, chunk, true_geometry, noise, unit_rng, sample_rng)
+    frames = _sense_chunks(t, chunk, true_geometry, noise, unit_rng, sample_rng)
+    return sense_gyro(frames, true_geometry, gyro, gyro_rng) if gyro is not None else frames
+
+
+def sense_gyro(frames: Frames, true_geometry: ArmGeometry, gyro: GyroSpec, rng: np.random.Generator) -> Frames:
+    """``frames`` with the MotionPlus blocks of its true motion added (nothing else changes).
+
+    Per unit and axis: a bias uniform in ±zero_offset plus a random walk of ``drift`` per √s,
+    plus white noise; then the range switch, 14-bit counts and their rates (or, unquantised,
+    the noisy rates themselves)."""
+    n = len(frames)
+    exact = np.empty((n, 3, 3))
+    for lo in range(0, n, CHUNK):
+        sl = slice(lo, lo + CHUNK)
+        exact[sl] = sensor_angular_velocity(frames.angles[sl], frames.rates[sl], true_geometry)
+    deg = math.pi / 180.0
+    bias = rng.uniform(-1.0, 1.0, size=(3, 3)) * gyro.zero_offset * deg
+    error = np.broadcast_to(bias, (n, 3, 3)).copy()
+    if gyro.drift > 0 and n > 1:
+        steps = rng.normal(0.0, 1.0, size=(n - 1, 3, 3)) * np.sqrt(np.diff(frames.t))[:, None, None]
+        error[1:] += np.cumsum(steps, axis=0) * gyro.drift * deg
+    if gyro.noise > 0:
+        error += rng.normal(0.0, gyro.noise * deg, size=(n, 3, 3))
+    measured = exact + error
+    counts, slow = counts_from_rate(measured)
+    observed = rate_from_counts(counts, slow) if gyro.quantise else measured
+    return replace(frames, gyro=observed, gyro_truth=exact, gyro_counts=counts, gyro_slow=slow)
 
 
 def _sense_chunks(t, motion, true_geometry, noise, unit_rng, sample_rng) -> Frames:
@@ -234,8 +310,12 @@ def simulate(spec: ScenarioSpec) -> Scenario:
     """Simulate a scenario: a pure function of ``spec``."""
     motion_rng, time_rng, unit_rng, sample_rng, mount_rng = streams(spec.seed)
     plan = plan_movements(motion_rng, spec.geometry.limits, spec.duration, spec.t_range)
+    if spec.calibration > 0:
+        plan = with_calibration(plan, np.asarray(CALIBRATION_POSE), spec.calibration)
     t = frame_times(spec, time_rng)
     true_geometry = misplace(spec.geometry, spec.noise, mount_rng)
     frames = _sense_chunks(t, lambda sl: evaluate_plan(plan, t[sl]), true_geometry, spec.noise,
                            unit_rng, sample_rng)
+    if spec.gyro is not None:
+        frames = sense_gyro(frames, true_geometry, spec.gyro, gyro_stream(spec.seed))
     return Scenario(spec=spec, frames=frames, geometry=spec.geometry.nominal())

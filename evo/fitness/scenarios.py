@@ -8,6 +8,11 @@ movement-time curves (thesis Appendix A). "mocap" holds one scenario per arm of 
 real motion-capture clip (.bvh) in a folder, by default the clips shipped in
 ``evo/data/mocap``; it is built by :mod:`evo.mocap.sets` (a plugin set, :data:`PLUGIN_SETS`)
 and its regime, count and duration do not apply.
+
+Any set name with the suffix ``+gyro`` (``train+gyro``, ``heldout+gyro``, ``mocap+gyro``)
+is the same set with a MotionPlus on every unit and a calibration lead-in (issue 13): the
+same motions after the lead-in, the same noise seeds, gyro blocks drawn from their own
+stream, and names ending in ``+gyro``.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from typing import Any, Callable
 
 from evo.arm.geometry import DEFAULT_GEOMETRY
 from evo.errors import ScenarioError
-from evo.fitness.scenario import REGIMES, NoiseSpec, ScenarioSpec
+from evo.fitness.scenario import REGIMES, GyroSpec, NoiseSpec, ScenarioSpec
 
 #: Seed ranges: train [10_000, 20_000) (train-noisy: 500 above each regime's train seeds), held-out [90_000, 100_000), sweep [50_000, 60_000),
 #: mocap [70_000, 80_000) (70_000 + 2 · clip index + arm index, left 0 / right 1; the mocap
@@ -34,6 +39,14 @@ SWEEP_TIMES: tuple[float, ...] = (0.25, 0.375, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0)
 #: nominal arm): for configurations that must survive misplaced mounts and unit offsets.
 TRAIN_NOISY_NOISE = HELDOUT_NOISE
 
+#: Gyro noise of the "+gyro" sets (deg/s; docs/model.md "Gyros" gives the sources): the
+#: training sets' and the held-out sets' (a larger bias, more noise, a faster drift).
+TRAIN_GYRO = GyroSpec(quantise=True, zero_offset=1.0, noise=0.3, drift=0.02)
+HELDOUT_GYRO = GyroSpec(quantise=True, zero_offset=2.0, noise=0.5, drift=0.05)
+#: Seconds of calibration pose at the start of every "+gyro" scenario.
+GYRO_CALIBRATION = 1.0
+GYRO_SUFFIX = "+gyro"
+
 #: Sets made by other scenario sources, by the module that registers each (imported on first
 #: use, so this module depends on no source package: they depend on the simulator).
 PLUGIN_SETS: dict[str, str] = {"mocap": "evo.mocap.sets", "train-live": "evo.live.sets", "logs": "evo.live.sets"}
@@ -45,6 +58,23 @@ SET_BUILDERS: dict[str, Callable[..., list[Any]]] = {}
 def register_set(name: str, builder: Callable[..., list[Any]]) -> None:
     """Register the builder of a plugin set (called by the module named in :data:`PLUGIN_SETS`)."""
     SET_BUILDERS[name] = builder
+
+
+def split_set(name: str) -> tuple[str, bool]:
+    """A set name's base set and whether it carries gyros: ``heldout+gyro`` -> (heldout, True)."""
+    if name.endswith(GYRO_SUFFIX):
+        return name[: -len(GYRO_SUFFIX)], True
+    return name, False
+
+
+def known_set(name: str) -> bool:
+    base, gyro = split_set(name)
+    return base in SETS and not (gyro and base in ("logs", "train-live"))
+
+
+def with_gyro(spec: Any, gyro: GyroSpec, calibration: float = GYRO_CALIBRATION) -> Any:
+    """A spec with a MotionPlus on each unit and a calibration lead-in, named ``<label>+gyro``."""
+    return replace(spec, gyro=gyro, calibration=calibration, name=f"{spec.label}{GYRO_SUFFIX}")
 
 
 def regime_index(regime: str) -> int:
@@ -67,6 +97,13 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
         folder: mocap: the folder of .bvh clips (default: the shipped clips); logs: the folder
             of registered sessions (required).
     """
+    base, gyro = split_set(name)
+    if gyro:
+        if base in ("logs", "train-live"):
+            raise ScenarioError(f"scenario set {name!r}: live sessions carry gyros when they were "
+                                f"recorded with a MotionPlus; use {base!r}")
+        noise = TRAIN_GYRO if base in ("train", "sweep") else HELDOUT_GYRO
+        return [with_gyro(s, noise) for s in scenario_set(base, regime, count, duration, dt, folder)]
     if name in PLUGIN_SETS:
         builder = SET_BUILDERS.get(name)
         if builder is None:

@@ -51,9 +51,10 @@ from typing import ClassVar
 import numpy as np
 from scipy.interpolate import BSpline, make_smoothing_spline
 
-from evo.arm.geometry import ArmGeometry
+from evo.arm.geometry import CALIBRATION_POSE, ArmGeometry
 from evo.arm.kinematics import sensor_jets
-from evo.fitness.scenario import NoiseSpec, Scenario, ScenarioSpec, misplace, streams, sense
+from evo.fitness.scenario import (GyroSpec, NoiseSpec, Scenario, ScenarioSpec, gyro_stream, misplace, sense,
+                                  spec_repr, streams)
 from evo.fitness.source import cached
 from evo.schema import Interval, Matches, OneOf, check_fields
 from evo.mocap.arm import ArmFit, arm_track, chain, fit_arm
@@ -152,6 +153,9 @@ class MocapSpec:
         smoothing: the angle splines' half-gain frequency in Hz, or None for GCV.
         scale: metres per file unit (CMU: 1/0.45 inch).
         name: a label for tables; not part of the scenario.
+        gyro: a MotionPlus on each unit (None: accelerometers only).
+        calibration: seconds held in the calibration pose before the clip, then
+            :data:`TRANSITION` seconds of a cubic Hermite into the clip's first pose and rate.
     """
 
     kind: ClassVar[str] = "mocap"
@@ -167,8 +171,12 @@ class MocapSpec:
     smoothing: float | None = DEFAULT_SMOOTHING
     scale: float = CMU_UNIT
     name: str = ""
+    gyro: GyroSpec | None = None
+    calibration: float = 0.0
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.calibration <= 60.0:
+            raise MocapError(f"calibration: must be in [0, 60] seconds, got {self.calibration!r}")
         values = {k: getattr(self, k) for k in MOCAP_CONSTRAINTS
                   if not (k in ("start", "end", "smoothing") and getattr(self, k) is None)}
         check_fields(values, MOCAP_CONSTRAINTS, error=MocapError)
@@ -196,7 +204,7 @@ class MocapSpec:
         """A stable digest of the spec and the clip file's content (the file is read once)."""
         def compute() -> str:
             digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
-            spec = repr(replace(self, name="", clip=Path(self.clip).name))
+            spec = spec_repr(replace(self, name="", clip=Path(self.clip).name))
             return hashlib.sha256((spec + digest).encode()).hexdigest()[:16]
         return cached(self, "_key", compute)
 
@@ -231,17 +239,47 @@ class MocapSpec:
         """The scenario: fitted, smoothed angle tracks sensed with the simulator's model."""
         start, end = self.window()
         _, time_rng, unit_rng, sample_rng, mount_rng = streams(self.seed)
-        duration = end - start
+        lead = self.calibration + TRANSITION if self.calibration > 0 else 0.0
+        duration = end - start + lead
         n = int(math.floor((duration - self.jitter * self.dt) / self.dt + 1e-9)) + 1
         t = np.arange(n) * self.dt
         if self.jitter > 0:  # as evo.fitness.scenario.frame_times, kept inside the window
             t[1:] += time_rng.uniform(-self.jitter, self.jitter, size=n - 1) * self.dt
         splines = angle_splines(str(self.path), self.arm, self.scale, self.smoothing)
-        angles, rates, accels = evaluate_splines(splines, start + t)
+        angles, rates, accels = evaluate_splines(splines, start + np.maximum(t - lead, 0.0))
+        if lead > 0:
+            angles, rates, accels = _lead_in(t, angles, rates, accels, self.calibration, splines, start)
         geometry = self.geometry
         true_geometry = misplace(geometry, self.noise, mount_rng)
-        frames = sense(t, angles, rates, accels, true_geometry, self.noise, unit_rng, sample_rng)
+        frames = sense(t, angles, rates, accels, true_geometry, self.noise, unit_rng, sample_rng,
+                       self.gyro, gyro_stream(self.seed) if self.gyro is not None else None)
         return Scenario(spec=self, frames=frames, geometry=geometry.nominal())
+
+
+#: Seconds of the lead-in from the calibration pose into a clip's first pose.
+TRANSITION = 1.0
+
+
+def _lead_in(t, angles, rates, accels, hold, splines, start):
+    """Frames before the clip: held at the calibration pose, then a cubic Hermite from it
+    (at rest) to the clip's first pose and rate, exact in value, rate and acceleration."""
+    a1, v1, _ = (x[0] for x in evaluate_splines(splines, np.array([start])))
+    a0 = np.asarray(CALIBRATION_POSE)
+    angles, rates, accels = angles.copy(), rates.copy(), accels.copy()
+    still = t < hold
+    angles[still], rates[still], accels[still] = a0, 0.0, 0.0
+    move = (t >= hold) & (t < hold + TRANSITION)
+    u = ((t[move] - hold) / TRANSITION)[:, None]
+    T = TRANSITION
+    # cubic Hermite: h00 a0 + h01 a1 + h11 T v1 (the start's rate is zero)
+    h01, h11 = 3 * u**2 - 2 * u**3, u**3 - u**2
+    d01, d11 = (6 * u - 6 * u**2) / T, (3 * u**2 - 2 * u) / T
+    e01, e11 = (6 - 12 * u) / T**2, (6 * u - 2) / T**2
+    delta = a1 - a0
+    angles[move] = a0 + h01 * delta + h11 * T * v1
+    rates[move] = d01 * delta + d11 * T * v1
+    accels[move] = e01 * delta + e11 * T * v1
+    return angles, rates, accels
 
 
 def smoothing_residuals(spec: MocapSpec) -> dict[str, float]:

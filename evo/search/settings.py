@@ -27,7 +27,7 @@ from evo.estimator.family import Codec
 from evo.estimator.registry import DEFAULT_FAMILY, default_space, get_family, space_from_dict
 from evo.fitness.fitness import AGGREGATE, Objective
 from evo.fitness.scenario import ScenarioSpec
-from evo.fitness.scenarios import SETS, scenario_set
+from evo.fitness.scenarios import SETS, known_set, scenario_set, split_set
 from evo.schema import Interval, IsBool, Matches, OneOf, check_fields
 from evo.search.base import Strategy, plain, resolve_params
 from evo.search.parallel import BACKENDS
@@ -100,9 +100,10 @@ class RunSettings:
             raise ConfigError(f"run name {self.name!r}: use letters, digits, '_', '-' and '.', no '/'")
         if self.regime not in RUN_REGIMES:
             raise ScenarioError(f"unknown regime {self.regime!r}; known: {', '.join(RUN_REGIMES)}")
-        if self.scenario_set not in SETS:
-            raise ScenarioError(f"unknown scenario set {self.scenario_set!r}; known: {', '.join(SETS)}")
-        if self.scenario_set not in TRAINABLE_SETS:
+        if not known_set(self.scenario_set):
+            raise ScenarioError(f"unknown scenario set {self.scenario_set!r}; known: {', '.join(SETS)} "
+                                f"(each also as <set>+gyro, but for logs and train-live)")
+        if split_set(self.scenario_set)[0] not in TRAINABLE_SETS:
             raise ScenarioError(f"scenario set {self.scenario_set!r} is for judging, not training; "
                                 f"train on {' or '.join(TRAINABLE_SETS)}")
         Objective.parse(self.objective)
@@ -186,7 +187,7 @@ def training_specs(settings: RunSettings) -> list[ScenarioSpec]:
     for regime in settings.regimes:
         specs += scenario_set(settings.scenario_set, regime, count=settings.scenarios_count,
                               duration=settings.scenario_duration, dt=settings.dt, folder=settings.logs_dir or None)
-        if settings.scenario_set in REGIMELESS_SETS:
+        if split_set(settings.scenario_set)[0] in REGIMELESS_SETS:
             break  # these sets ignore the regime
     return specs
 

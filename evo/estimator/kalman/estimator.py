@@ -99,13 +99,13 @@ class KalmanEstimator:
                    self.geometry.side == "right", self._arm, cand, c.candidates, c.candidate_prior, out)
         return out
 
-    def step(self, t: float, readings: np.ndarray) -> np.ndarray:
-        """Estimate the pose at time t from this frame's readings (3, 3) in m/s²."""
+    def step(self, t: float, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
+        """Estimate the pose at time t from this frame's readings (3, 3) in m/s² (gyro: not used yet)."""
         ts, r = stream_frame(t, readings, self._last_t)
         self._last_t = float(t)
         return self._filter(ts, r)[0]
 
-    def run(self, t: np.ndarray, readings: np.ndarray) -> np.ndarray:
+    def run(self, t: np.ndarray, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
         """Estimate a whole stream from its start: angles (N, 7) for times (N,) and readings (N, 3, 3)."""
         t = np.ascontiguousarray(t, dtype=float)
         readings = np.ascontiguousarray(readings, dtype=float)
