@@ -48,7 +48,7 @@ def test_every_constraint_generates_values_it_refuses():
 @pytest.mark.parametrize("section, key, bad", [
     (s, k, bad) for s, keys in SCHEMA.items() for k, c in keys.items() for bad in c.invalid_examples()])
 def test_config_files(section, key, bad):
-    data = to_dict(EstimatorConfig())
+    data = to_dict(EstimatorConfig().with_term("gyro", weight=1.0))  # [gyro] is written when on
     data[section][key] = bad
     refuses(lambda: from_dict(data, "cfg.toml"), bad, "cfg.toml", f"[{section}] {key}")
 

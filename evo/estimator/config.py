@@ -4,8 +4,11 @@ settings (thesis: "Combining the error functions", "Error minimising approach"; 
     e(x) = sum over terms t of  W_t · e_t(x) ** p_t,   e_t(x) = sum_n w_tn · |...|_n
 
 ``W_t`` is a term's ``weight`` (0 switches it off), ``p_t`` its ``exponent`` and ``w_tn``
-its per-component ``components`` (per sensor for static and dynamic, per angle for domain,
-smooth0 and smooth1). The weight multiplies after the exponent, so that the thesis's
+its per-component ``components`` (per sensor for static, dynamic and gyro, per angle for
+domain, smooth0 and smooth1). The ``gyro`` term (issue 13; not in the thesis) compares each
+candidate sensor frame with the previous estimate's turned by the MotionPlus rates over the
+interval; its section is optional in files (absent: off), so every older config still loads
+and is written back byte for byte. The weight multiplies after the exponent, so that the thesis's
 "squared constraint with w = 0.05" is ``0.05 · e_t²`` (its note that the squared weight is
 about the square of the linear one only holds that way).
 
@@ -26,8 +29,13 @@ from evo.errors import ConfigError
 from evo.schema import IsBool, Interval, ListOf, OneOf, check_sections, number_in
 
 TERMS: tuple[str, ...] = ("static", "domain", "smooth0", "smooth1", "dynamic")
+#: The gyro term comes after the thesis's five (its index in the kernel's arrays is 5).
+GYRO_TERM = "gyro"
+ALL_TERMS: tuple[str, ...] = (*TERMS, GYRO_TERM)
 #: Number of components of each term: sensors (3) or angles (7).
-N_COMPONENTS: dict[str, int] = {"static": 3, "domain": 7, "smooth0": 7, "smooth1": 7, "dynamic": 3}
+N_COMPONENTS: dict[str, int] = {"static": 3, "domain": 7, "smooth0": 7, "smooth1": 7, "dynamic": 3, "gyro": 3}
+#: Longest gyro-bias calibration window (s).
+MAX_GYRO_CALIBRATION = 60.0
 ALIGNMENTS: tuple[str, ...] = ("current", "centred")
 FORMAT = 1
 
@@ -86,6 +94,14 @@ class EstimatorConfig:
     bounds: JointLimits = field(default_factory=lambda: DEFAULT_LIMITS)
     climber: ClimberConfig = field(default_factory=ClimberConfig)
     provenance: tuple[tuple[str, str], ...] = ()
+    #: The gyro term (off by default) and the seconds at the stream's start whose mean gyro
+    #: rate is taken as each axis's bias (the arm held in the calibration pose; 0: none).
+    gyro: TermConfig = field(default_factory=lambda: _term(0.0, 1.0, 3))
+    gyro_calibration: float = 0.0
+
+    @property
+    def uses_gyro(self) -> bool:
+        return self.gyro.active
 
     def __post_init__(self) -> None:
         validate(to_dict(self), "<config>")
@@ -121,6 +137,7 @@ SCHEMA: dict[str, dict[str, Any]] = {
     "smooth0": _term_schema("smooth0"),
     "smooth1": _term_schema("smooth1"),
     "dynamic": {**_term_schema("dynamic"), "alignment": OneOf(ALIGNMENTS)},
+    "gyro": {**_term_schema("gyro"), "calibration": number_in(0.0, MAX_GYRO_CALIBRATION)},
     "climber": {
         "first_step": number_in(0.0, 100.0, lo_open=True),
         "halvings": Interval(0, 40, integer=True),
@@ -130,7 +147,7 @@ SCHEMA: dict[str, dict[str, Any]] = {
     },
 }
 #: Sections that may be left out, and top-level keys beside the sections.
-OPTIONAL_SECTIONS = ("provenance",)
+OPTIONAL_SECTIONS = ("provenance", GYRO_TERM)
 TOP_KEYS = ("format", "family")
 
 
@@ -141,6 +158,8 @@ def validate(data: dict[str, Any], source: str) -> None:
                           f"not of the climber")
     if isinstance(data, dict) and "format" in data and data["format"] != FORMAT:
         raise ConfigError(f"{source}: format: this evo reads format {FORMAT}, got {data['format']!r}")
+    if isinstance(data, dict) and GYRO_TERM not in data:
+        data = {**data, GYRO_TERM: _GYRO_OFF}
     check_sections(data, SCHEMA, source, allowed_extra=(*OPTIONAL_SECTIONS, *TOP_KEYS))
     lower, upper = data["domain"]["lower"], data["domain"]["upper"]
     for i, (lo, hi) in enumerate(zip(lower, upper)):
@@ -149,6 +168,10 @@ def validate(data: dict[str, Any], source: str) -> None:
     prov = data.get("provenance", {})
     if not isinstance(prov, dict) or not all(isinstance(v, (str, int, float, bool)) for v in prov.values()):
         raise ConfigError(f"{source}: [provenance] holds plain strings and numbers only")
+
+
+#: The [gyro] section a file without one means.
+_GYRO_OFF = {"weight": 0.0, "exponent": 1.0, "components": [1.0, 1.0, 1.0], "calibration": 0.0}
 
 
 # --- conversion -------------------------------------------------------------------------
@@ -163,6 +186,11 @@ def to_dict(config: EstimatorConfig) -> dict[str, Any]:
     out["domain"]["lower"] = [float(v) for v in config.bounds.lower]
     out["domain"]["upper"] = [float(v) for v in config.bounds.upper]
     out["dynamic"]["alignment"] = config.alignment
+    g = config.gyro
+    gyro = {"weight": float(g.weight), "exponent": float(g.exponent),
+            "components": [float(v) for v in g.components], "calibration": float(config.gyro_calibration)}
+    if gyro != _GYRO_OFF:  # written only when it says something: older files stay byte for byte
+        out[GYRO_TERM] = gyro
     c = config.climber
     out["climber"] = {"first_step": float(c.first_step), "halvings": c.halvings, "passes": c.passes,
                       "start_pose": [float(v) for v in c.start_pose], "stateless": c.stateless}
@@ -180,6 +208,7 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> EstimatorConfig
         for name in TERMS
     }
     cl = data["climber"]
+    g = data.get(GYRO_TERM, _GYRO_OFF)
     return EstimatorConfig(
         **terms,
         alignment=data["dynamic"]["alignment"],
@@ -189,6 +218,9 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> EstimatorConfig
                               passes=cl["passes"], start_pose=tuple(float(v) for v in cl["start_pose"]),
                               stateless=cl["stateless"]),
         provenance=tuple((str(k), str(v)) for k, v in data.get("provenance", {}).items()),
+        gyro=TermConfig(weight=float(g["weight"]), exponent=float(g["exponent"]),
+                        components=tuple(float(v) for v in g["components"])),
+        gyro_calibration=float(g["calibration"]),
     )
 
 

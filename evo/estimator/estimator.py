@@ -14,7 +14,7 @@ import numpy as np
 
 from evo.arm.geometry import DEFAULT_GEOMETRY, ArmGeometry
 from evo.estimator import kernel, reference
-from evo.estimator.family import stream_frame
+from evo.estimator.family import gyro_rows, require_gyro, stream_frame
 from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
 from evo.estimator.model import make_params
 
@@ -54,20 +54,29 @@ class Estimator:
         self._last_t: float | None = None
 
     def step(self, t: float, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
-        """Estimate the pose at time t from this frame's readings (3, 3) in m/s²."""
+        """Estimate the pose at time t from this frame's readings (3, 3) in m/s² and, if the
+        unit has a MotionPlus, its rates (3, 3) in rad/s (NaN: none this frame)."""
         if self.backend != "kernel":
             raise ValueError("streaming use needs the kernel backend")
+        g = self._gyro(gyro, 1)
         ts, r = stream_frame(t, readings, self._last_t)
         self._last_t = float(t)
-        return kernel.estimate(ts, r, self._params, self._memory)[0]
+        return kernel.estimate(ts, r, self._params, self._memory, g)[0]
+
+    def _gyro(self, gyro: np.ndarray | None, n: int) -> np.ndarray | None:
+        if not self.config.uses_gyro:
+            return None  # the kernel never reads it: the same work as without a MotionPlus
+        require_gyro(gyro, "the climber config")
+        return gyro_rows(gyro, n)
 
     def run(self, t: np.ndarray, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
         """Estimate a whole stream from its start: angles (N, 7) for times (N,) and readings (N, 3, 3)."""
         t = np.asarray(t, dtype=float)
         readings = np.asarray(readings, dtype=float)
+        g = self._gyro(gyro, len(t))
         if self.backend == "reference":
-            return reference.estimate(t, readings, self.config, self.geometry)
+            return reference.estimate(t, readings, self.config, self.geometry, g)
         self.reset()
-        out = kernel.estimate(t, readings, self._params, self._memory)
+        out = kernel.estimate(t, readings, self._params, self._memory, g)
         self._last_t = float(t[-1]) if len(t) else None
         return out

@@ -37,16 +37,23 @@ DOM_, SM0_, SM1_ = 23, 30, 37               # per-angle parts of domain, smooth0
 L1_, G1_, STAT1_, DYN1_ = 44, 47, 50, 51    # sensor 1: position, O^T z, static and dynamic parts
 F2_, L2_, G2_, STAT2_, DYN2_ = 52, 55, 58, 61, 62
 H_, H2_, L3_, G3_, STAT3_, DYN3_ = 63, 66, 69, 72, 75, 76
-NSTATE = 77
+# The gyro term's fields (issue 13), after the thesis's: per sensor the world X and Y axes
+# in the sensor frame (O_n^T e_x, O_n^T e_y) and the sensor's part. A move's tail copy
+# [BLOCK_LO, end) covers them (for a hand move it also copies the arm's, unchanged).
+FD1_, GYR1_, FD2_, GYR2_, FD3_, GYR3_ = 77, 83, 84, 90, 91, 97
+NSTATE = 98
+FD_OFF = (FD1_, FD2_, FD3_)
+GYR_OFF = (GYR1_, GYR2_, GYR3_)
 L_OFF = (L1_, L2_, L3_)
 G_OFF = (G1_, G2_, G3_)
 STAT_OFF = (STAT1_, STAT2_, STAT3_)
 DYN_OFF = (DYN1_, DYN2_, DYN3_)
 BLOCK_LO = (L1_, F2_, H_)                    # first field of each sensor's block
 
-# Frame context: unit readings, readings, previous readings, L(p0), v0, cos/sin of p0.
-U_, O_, OP_, L0_, V0_, PC_, PS_, PCT_, PST_ = 0, 9, 18, 27, 36, 45, 52, 59, 60
-NCTX = 61
+# Frame context: unit readings, readings, previous readings, L(p0), v0, cos/sin of p0, and
+# the gyro's targets: O_n(p0)^T e_x, e_y turned back by the interval's rotation (6 a sensor).
+U_, O_, OP_, L0_, V0_, PC_, PS_, PCT_, PST_, TG_ = 0, 9, 18, 27, 36, 45, 52, 59, 60, 61
+NCTX = 79
 
 from evo.jit import inline as _inline, jit as _jit  # noqa: E402  (one place decides about the cache)
 
@@ -141,6 +148,35 @@ def _gravity_dirs(st, first):
 
 
 @_inline
+def _frame_dirs(st, first):
+    """D_n = (O_n^T e_x, O_n^T e_y) from sensor ``first`` on, as _gravity_dirs does for e_z."""
+    for j in range(2):
+        o = 3 * j
+        if first == 0:
+            v = _ry(st[C_], -st[S_], 1.0 - j, float(j), 0.0)
+            v = _rx(st[C_ + 1], -st[S_ + 1], v[0], v[1], v[2])
+            _put(st, FD1_ + o, _ry(st[CT_], -st[ST_], v[0], v[1], v[2]))
+        if first <= 1:
+            _put(st, FD2_ + o, _rz(st[C_ + 3], -st[S_ + 3], st[FD1_ + o], st[FD1_ + o + 1], st[FD1_ + o + 2]))
+        v = _ry(st[C_ + 4], -st[S_ + 4], st[FD2_ + o], st[FD2_ + o + 1], st[FD2_ + o + 2])
+        v = _rz(st[C_ + 5], -st[S_ + 5], v[0], v[1], v[2])
+        v = _rx(st[C_ + 6], -st[S_ + 6], v[0], v[1], v[2])
+        _put(st, FD3_ + o, (-v[1], v[0], v[2]))
+
+
+@_inline
+def _gyro_part(st, n, ctx, comp):
+    """w_n · |D_n - target_n| (the two axes' differences together: a chordal distance)."""
+    d = FD_OFF[n]
+    q = TG_ + 6 * n
+    acc = 0.0
+    for j in range(6):
+        e = st[d + j] - ctx[q + j]
+        acc += e * e
+    st[GYR_OFF[n]] = comp[5, n] * math.sqrt(acc)
+
+
+@_inline
 def _angle_parts(st, i, ctx_p0, ctx_p1, comp, lower, upper, use_hist):
     x = st[X_ + i]
     lo = lower[i]
@@ -191,7 +227,7 @@ def power(e, p):
 
 
 @_inline
-def _total(st, weight, expo, active, use_hist):
+def _total(st, weight, expo, active, use_hist, use_gyro):
     total = 0.0
     if active[0]:
         e = 0.0
@@ -222,12 +258,18 @@ def _total(st, weight, expo, active, use_hist):
         e += st[DYN2_]
         e += st[DYN3_]
         total += weight[4] * power(e, expo[4])
+    if use_gyro:
+        e = 0.0
+        e += st[GYR1_]
+        e += st[GYR2_]
+        e += st[GYR3_]
+        total += weight[5] * power(e, expo[5])
     return total
 
 
 @_inline
 def _update(st, i, ctx, p0, p1, comp, active, lower, upper, mounts, l1, l2, use_hist, dt0, den,
-            centred):
+            centred, use_gyro):
     """Recompute everything angle i feeds, after st[X_+i] changed (i = -1: everything)."""
     if i < 0:
         for j in range(7):
@@ -252,8 +294,12 @@ def _update(st, i, ctx, p0, p1, comp, active, lower, upper, mounts, l1, l2, use_
     _shoulder(st, 2, st[H2_], st[H2_ + 1], st[H2_ + 2])
     if active[0]:
         _gravity_dirs(st, first)
+    if use_gyro:
+        _frame_dirs(st, first)
     for n in range(first, 3):
         _sensor_parts(st, n, ctx, comp, active, use_hist, dt0, den, centred)
+        if use_gyro:
+            _gyro_part(st, n, ctx, comp)
     if i < 0:
         for j in range(7):
             _angle_parts(st, j, p0, p1, comp, lower, upper, use_hist)
@@ -279,6 +325,30 @@ def _sync(dst, src, i):
 
 
 @_inline
+def _gyro_targets(ctx, gcur, mem, dt0):
+    """Per sensor: O_n(p0)^T e_x and e_y turned by Exp(-w dt0), w the interval's mean rate
+    less the calibrated bias (O(k) = O(k-1) Exp([w dt]x), so O(k)^T e = Exp(-[w dt]x) O(k-1)^T e)."""
+    nb = mem[M_NBIAS]
+    for n in range(3):
+        w = np.empty(3)
+        for j in range(3):
+            b = mem[M_BIAS + 3 * n + j] / nb if nb > 0.0 else 0.0
+            w[j] = -(0.5 * (gcur[3 * n + j] + mem[M_GPREV + 3 * n + j]) - b) * dt0
+        ang = _norm3(w[0], w[1], w[2])
+        for j in range(2):
+            v = _to_sensor(n, 1.0 - j, float(j), 0.0, ctx, PC_, PS_, ctx[PCT_], ctx[PST_])
+            if ang > 0.0:
+                k0, k1, k2 = w[0] / ang, w[1] / ang, w[2] / ang
+                c, sn = math.cos(ang), math.sin(ang)
+                kv = k0 * v[0] + k1 * v[1] + k2 * v[2]
+                x0 = v[0] * c + (k1 * v[2] - k2 * v[1]) * sn + k0 * kv * (1.0 - c)
+                x1 = v[1] * c + (k2 * v[0] - k0 * v[2]) * sn + k1 * kv * (1.0 - c)
+                x2 = v[2] * c + (k0 * v[1] - k1 * v[0]) * sn + k2 * kv * (1.0 - c)
+                v = (x0, x1, x2)
+            _put(ctx, TG_ + 6 * n + 3 * j, v)
+
+
+@_inline
 def _positions(x, mounts, l1, l2, out, st):
     """Sensor positions of pose x into out (9,), through a scratch state row."""
     for j in range(7):
@@ -300,12 +370,13 @@ def _positions(x, mounts, l1, l2, out, st):
 
 @_jit
 def run_frames(t, obs, weight, expo, comp, active, lower, upper, mounts, l1, l2, first_step,
-               halvings, passes, start, stateless, centred, mirror, mem, out):
-    """Estimate frames t (N,), readings obs (N, 3, 3) into out (N, 7).
+               halvings, passes, start, stateless, centred, mirror, mem, out, gyro, has_gyro, gyro_cal):
+    """Estimate frames t (N,), readings obs (N, 3, 3) into out (N, 7); gyro (N, 3, 3) rad/s
+    when ``has_gyro`` (a NaN row: no gyro that frame).
 
     ``mem`` (float64, ``MEM_SIZE``) carries the stream between calls: frame count,
-    last two times, last two estimates and the last readings, so a stream fed one frame
-    at a time gives the same angles as one batch call.
+    last two times, last two estimates, the last gyro rates and the gyro-bias sums, so a
+    stream fed one frame at a time gives the same angles as one batch call.
     """
     st = np.empty((2, NSTATE))
     ctx = np.zeros(NCTX)
@@ -314,8 +385,23 @@ def run_frames(t, obs, weight, expo, comp, active, lower, upper, mounts, l1, l2,
     p0 = mem[3:10]
     p1 = mem[10:17]
     xstart = np.empty(7)
+    gcur = np.zeros(9)
     for k in range(t.shape[0]):
         kk = int(mem[0])
+        if kk == 0:
+            mem[M_T0] = t[k]
+        gyro_ok = has_gyro
+        if has_gyro:
+            for r in range(9):
+                v = gyro[k, r // 3, r % 3]
+                if not math.isfinite(v):
+                    gyro_ok = False
+                # a right arm's rates are the left arm's with x and z negated
+                gcur[r] = -v if (mirror and r % 3 != 1) else v
+            if gyro_ok and t[k] - mem[M_T0] < gyro_cal:
+                for r in range(9):
+                    mem[M_BIAS + r] += gcur[r]
+                mem[M_NBIAS] += 1.0
         for n in range(3):
             for j in range(3):
                 v = obs[k, n, j]
@@ -343,6 +429,9 @@ def run_frames(t, obs, weight, expo, comp, active, lower, upper, mounts, l1, l2,
                 ctx[PS_ + j] = math.sin(p0[j])
             ctx[PCT_] = math.cos(p0[2] - p0[0])
             ctx[PST_] = math.sin(p0[2] - p0[0])
+        use_gyro = use_hist and active[5] and gyro_ok and mem[M_GOK] > 0.0
+        if use_gyro:
+            _gyro_targets(ctx, gcur, mem, dt0)
         for j in range(7):
             xstart[j] = start[j] if (stateless or kk == 0) else p0[j]
         # climb
@@ -351,11 +440,11 @@ def run_frames(t, obs, weight, expo, comp, active, lower, upper, mounts, l1, l2,
         for j in range(7):
             cur[X_ + j] = xstart[j]
         _update(cur, -1, ctx, p0, p1, comp, active, lower, upper, mounts, l1, l2, use_hist,
-                dt0, den, centred)
+                dt0, den, centred, use_gyro)
         for j in range(NSTATE):
             cand[j] = cur[j]
         dirty = 0  # cand differs from cur at most in what a move of angle `dirty` writes
-        e = _total(cur, weight, expo, active, use_hist)
+        e = _total(cur, weight, expo, active, use_hist, use_gyro)
         step = first_step
         for _level in range(halvings + 1):
             for _pass in range(passes):
@@ -365,8 +454,8 @@ def run_frames(t, obs, weight, expo, comp, active, lower, upper, mounts, l1, l2,
                         _sync(cand, cur, dirty)
                         cand[X_ + i] = cur[X_ + i] + sgn * step
                         _update(cand, i, ctx, p0, p1, comp, active, lower, upper, mounts, l1, l2,
-                                use_hist, dt0, den, centred)
-                        ec = _total(cand, weight, expo, active, use_hist)
+                                use_hist, dt0, den, centred, use_gyro)
+                        ec = _total(cand, weight, expo, active, use_hist, use_gyro)
                         dirty = i
                         if ec < e - TIE_RTOL * e:
                             cur, cand = cand, cur
@@ -384,12 +473,18 @@ def run_frames(t, obs, weight, expo, comp, active, lower, upper, mounts, l1, l2,
             p0[j] = cur[X_ + j]
         for j in range(9):
             ctx[OP_ + j] = ctx[O_ + j]
+        for r in range(9):
+            mem[M_GPREV + r] = gcur[r]
+        mem[M_GOK] = 1.0 if gyro_ok else 0.0
         mem[2] = mem[1]
         mem[1] = t[k]
         mem[0] = kk + 1
 
 
-MEM_SIZE = 17
+#: Stream memory: frame count, last two times, p0 (7), p1 (7), then the gyro's: last rates
+#: (9, un-mirrored), whether they were there, bias sums (9) and count, the stream's first time.
+M_GPREV, M_GOK, M_BIAS, M_NBIAS, M_T0 = 17, 26, 27, 36, 37
+MEM_SIZE = 38
 
 
 def new_memory(p: Params) -> np.ndarray:
@@ -400,14 +495,21 @@ def new_memory(p: Params) -> np.ndarray:
     return mem
 
 
-def estimate(t: np.ndarray, readings: np.ndarray, p: Params, mem: np.ndarray | None = None) -> np.ndarray:
-    """Angles (N, 7) for times (N,) and readings (N, 3, 3); ``mem`` continues a stream."""
+def estimate(t: np.ndarray, readings: np.ndarray, p: Params, mem: np.ndarray | None = None,
+             gyro: np.ndarray | None = None) -> np.ndarray:
+    """Angles (N, 7) for times (N,) and readings (N, 3, 3); ``mem`` continues a stream;
+    gyro (N, 3, 3) rad/s or None."""
     t = np.ascontiguousarray(t, dtype=np.float64)
     readings = np.ascontiguousarray(readings, dtype=np.float64)
     out = np.empty((len(t), 7))
     if mem is None:
         mem = new_memory(p)
+    has_gyro = gyro is not None
+    g = np.ascontiguousarray(gyro, dtype=np.float64) if has_gyro else _NO_GYRO
     run_frames(t, readings, p.weight, p.exponent, p.components, p.active, p.lower, p.upper,
                p.mounts, p.l1, p.l2, p.first_step, p.halvings, p.passes, p.start_pose,
-               p.stateless, p.alignment == 1, p.mirror, mem, out)
+               p.stateless, p.alignment == 1, p.mirror, mem, out, g, has_gyro, p.gyro_calibration)
     return out
+
+
+_NO_GYRO = np.zeros((0, 3, 3))

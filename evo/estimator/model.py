@@ -12,7 +12,7 @@ import numpy as np
 
 from evo.arm.geometry import ArmGeometry
 from evo.arm.kinematics import _RZ90
-from evo.estimator.config import TERMS, EstimatorConfig
+from evo.estimator.config import ALL_TERMS, EstimatorConfig
 
 #: A candidate must beat the current error by this relative margin to be taken. Moves of
 #: exactly 2π (or any move the error cannot see) change the error by rounding only; this
@@ -22,7 +22,7 @@ TIE_RTOL = 1e-12
 #: compares against the zero vector, a constant, instead of dividing by ~0.
 MIN_READING = 1e-9
 
-STATIC, DOMAIN, SMOOTH0, SMOOTH1, DYNAMIC = range(5)
+STATIC, DOMAIN, SMOOTH0, SMOOTH1, DYNAMIC, GYRO = range(6)
 ALIGN_CURRENT, ALIGN_CENTRED = 0, 1
 
 
@@ -30,8 +30,8 @@ ALIGN_CURRENT, ALIGN_CENTRED = 0, 1
 class Params:
     """Arrays of a config and an arm, shaped for the kernels.
 
-    weight (5,), exponent (5,), components (5, 7) (sensor terms use the first 3),
-    active (5,) bool, lower/upper (7,), lengths (l1, l2), mounts (3, 3) with the hand
+    weight (6,), exponent (6,), components (6, 7) (sensor terms use the first 3),
+    active (6,) bool (the thesis's five terms, then the gyro term), gyro_calibration (s), lower/upper (7,), lengths (l1, l2), mounts (3, 3) with the hand
     mount already turned by W3's Rz(pi/2), climber settings, alignment and mirror flags.
     """
 
@@ -51,14 +51,16 @@ class Params:
     stateless: bool
     alignment: int
     mirror: bool
+    gyro_calibration: float = 0.0
 
 
 def make_params(config: EstimatorConfig, geometry: ArmGeometry) -> Params:
-    weight = np.zeros(5)
-    exponent = np.ones(5)
-    components = np.zeros((5, 7))
-    active = np.zeros(5, dtype=np.bool_)
-    for i, name in enumerate(TERMS):
+    n = len(ALL_TERMS)
+    weight = np.zeros(n)
+    exponent = np.ones(n)
+    components = np.zeros((n, 7))
+    active = np.zeros(n, dtype=np.bool_)
+    for i, name in enumerate(ALL_TERMS):
         term = config.term(name)
         weight[i], exponent[i] = term.weight, term.exponent
         components[i, : len(term.components)] = term.components
@@ -73,5 +75,5 @@ def make_params(config: EstimatorConfig, geometry: ArmGeometry) -> Params:
         first_step=float(c.first_step), halvings=int(c.halvings), passes=int(c.passes),
         start_pose=np.array(c.start_pose, float), stateless=bool(c.stateless),
         alignment=ALIGN_CENTRED if config.alignment == "centred" else ALIGN_CURRENT,
-        mirror=geometry.side == "right",
+        mirror=geometry.side == "right", gyro_calibration=float(config.gyro_calibration),
     )
