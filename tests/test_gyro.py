@@ -176,3 +176,24 @@ def test_gyro_section_is_optional_and_round_trips():
     with pytest.raises(Exception, match=r"\[gyro\] calibration"):
         from_dict(d, "c.toml")
     assert EstimatorConfig().uses_gyro is False
+
+
+def test_the_gyro_space_has_gyro_genes_and_runs_on_gyro_sets_pick_it():
+    from evo.estimator.space import DEFAULT_SPACE, GYRO_SPACE, ClimberSpace
+    from evo.search.settings import RunSettings
+    extra = [n for n in GYRO_SPACE.genes.names if n not in DEFAULT_SPACE.genes.names]
+    assert extra == ["gyro.on", "gyro.weight", "gyro.exponent", "gyro.components.0", "gyro.components.1",
+                     "gyro.components.2"]
+    seeds = GYRO_SPACE.seeds()
+    assert len(seeds) == 2 * len(DEFAULT_SPACE.seeds())
+    configs = [GYRO_SPACE.decode(s) for s in seeds]
+    assert all(c.climber.start_pose == CALIBRATION_POSE and c.gyro_calibration == 1.0 for c in configs)
+    assert sum(c.uses_gyro for c in configs) == len(DEFAULT_SPACE.seeds())
+    for s in seeds:
+        np.testing.assert_array_equal(GYRO_SPACE.encode(GYRO_SPACE.decode(s)), s)
+    assert ClimberSpace.from_dict(GYRO_SPACE.to_dict()) == GYRO_SPACE
+    assert "gyro" not in DEFAULT_SPACE.to_dict()
+    with pytest.raises(Exception, match="gyro"):
+        DEFAULT_SPACE.encode(GYRO_CONFIG)
+    assert RunSettings(name="g", scenario_set="train+gyro").space == GYRO_SPACE
+    assert RunSettings(name="g", scenario_set="train").space == DEFAULT_SPACE

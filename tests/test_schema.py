@@ -56,7 +56,7 @@ def test_config_files(section, key, bad):
 @pytest.mark.parametrize("section, key, bad", [
     (s, k, bad) for s, keys in SPACE_SCHEMA.items() for k, (c, _) in keys.items() for bad in c.invalid_examples()])
 def test_space_files(section, key, bad):
-    data = copy.deepcopy(DEFAULT_SPACE.to_dict())
+    data = copy.deepcopy(ClimberSpace(gyro=True).to_dict())  # [gyro] is written for a gyro space
     if section == "exponents" and key == "choices":
         data["exponents"] = {}
     if section == "components" and key != "search":

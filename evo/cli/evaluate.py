@@ -38,7 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-baselines", action="store_true", help="score only the --config files")
     p.add_argument("--regimes", default=",".join(REGIMES), metavar="LIST",
                    help=f"comma-separated regimes (default: {','.join(REGIMES)})")
-    p.add_argument("--scenarios", default="train", metavar="SET", help=f"scenario set: {', '.join(SETS)} (default: train)")
+    p.add_argument("--scenarios", default="train", metavar="SET", help=f"scenario set: {', '.join(SETS)}; any but logs and train-live "
+                   f"also as SET+gyro (with MotionPlus rates) (default: train)")
     p.add_argument("--count", type=int, default=3, help="scenarios per regime and variant (default: 3)")
     p.add_argument("--duration", type=float, default=60.0, metavar="S", help="seconds per scenario (default: 60)")
     p.add_argument("--mocap-dir", default=None, metavar="DIR",

@@ -46,8 +46,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--aggregate", help=f"how regimes combine with --regime all: {', '.join(AGGREGATES)} (default: mean)")
     p.add_argument("--scenarios", dest="scenario_set",
                    help="training scenario set: train, train-noisy (held-out noise model), sweep, mocap, train-live "
-                        "(simulated live units: 100 Hz, 10-bit, tick resampling) or logs (with --logs-dir) "
-                        "(default: train)")
+                        "(simulated live units: 100 Hz, 10-bit, tick resampling) or logs (with --logs-dir); "
+                        "add +gyro (train+gyro) for a MotionPlus on each unit, a calibration lead-in and the "
+                        "space's gyro genes (default: train)")
     p.add_argument("--logs-dir", help="logs set only: a folder of sessions registered with 'evo align --save'")
     p.add_argument("--scenarios-count", type=int, help="scenarios per regime (default: 3)")
     p.add_argument("--scenario-duration", type=float, metavar="S", help="seconds per scenario (default: 60)")

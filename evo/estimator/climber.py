@@ -8,9 +8,9 @@ from __future__ import annotations
 from evo.estimator.config import EstimatorConfig, from_dict, to_dict
 from evo.estimator.estimator import Estimator
 from evo.estimator.family import Family
-from evo.estimator.space import DEFAULT_SPACE, ClimberSpace
+from evo.estimator.space import DEFAULT_SPACE, GYRO_SPACE, ClimberSpace
 
 FAMILY = Family(name="climber", config_type=EstimatorConfig, load=from_dict, dump=to_dict,
                 make=lambda config, geometry: Estimator(config, geometry),
-                space_from_dict=ClimberSpace.from_dict, default_space=lambda: DEFAULT_SPACE,
+                space_from_dict=ClimberSpace.from_dict, default_space=lambda: DEFAULT_SPACE, gyro_space=lambda: GYRO_SPACE,
                 summary="the thesis's causal hill climber over weighted error terms")

@@ -105,6 +105,8 @@ class Family:
         space_from_dict: ``(data, source) -> Codec`` for a space file, or None (not searchable).
         default_space: ``() -> Codec``, or None.
         summary: one line for help texts.
+        gyro_space: ``() -> Codec``: the default space for streams with gyros, or None (the
+            family has no gyro genes; a run on a "+gyro" set then needs ``--space``).
     """
 
     name: str
@@ -115,6 +117,7 @@ class Family:
     space_from_dict: Callable[[dict[str, Any], str], Codec] | None = None
     default_space: Callable[[], Codec] | None = None
     summary: str = ""
+    gyro_space: Callable[[], Codec] | None = None
 
     @property
     def searchable(self) -> bool:

@@ -102,10 +102,16 @@ def space_from_dict(data: Any, source: str = "<space>", family: str | None = Non
     return f.space_from_dict(data, source)  # type: ignore[misc]
 
 
-def default_space(family: str = DEFAULT_FAMILY) -> Codec:
+def default_space(family: str = DEFAULT_FAMILY, gyro: bool = False) -> Codec:
+    """A family's default space; with ``gyro``, its space for streams with gyros."""
     f = get_family(family)
     if not f.searchable:
         raise ConfigError(f"estimator family {family!r} has no search space")
+    if gyro:
+        if f.gyro_space is None:
+            raise ConfigError(f"estimator family {family!r} has no gyro genes; give a --space file "
+                              f"to train it on a +gyro set")
+        return f.gyro_space()
     return f.default_space()  # type: ignore[misc]
 
 

@@ -12,7 +12,10 @@ builds the generic :class:`~evo.search.genes.GeneSpace` the strategies see
   encoded as the geometric middle of the weight range), ``<term>.weight`` (log),
   ``<term>.exponent`` (real, or a choice), ``<term>.components.<n>`` (log);
 - ``dynamic.alignment`` (choice), ``climber.first_step`` (log), ``climber.halvings`` and
-  ``climber.passes`` (int), ``climber.stateless`` (choice), each only when searched.
+  ``climber.passes`` (int), ``climber.stateless`` (choice), each only when searched;
+- with ``gyro`` (a space for scenarios with MotionPlus rates, issue 13): the gyro term's genes
+  like every other term's, and the configs start from the calibration pose and take the gyro
+  bias from the first ``gyro_calibration`` seconds (fixed, not genes).
 
 ``decode(encode(config)) == config`` exactly for every representable config; a config the
 space cannot represent (a weight outside the range, a climber setting that differs from a
@@ -31,13 +34,13 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
 
 import numpy as np
-from evo.arm.geometry import DEFAULT_LIMITS
+from evo.arm.geometry import CALIBRATION_POSE, DEFAULT_LIMITS
 from evo.errors import ConfigError
 from evo.schema import Interval, IsBool, ListOf, NumberOrRange, OneOf, check_sections
 from evo.search.genes import Gene, GeneSpace
 from evo.estimator.config import (
-    ALIGNMENTS, EXPONENT_RANGE, MAX_WEIGHT, N_COMPONENTS, TERMS, ClimberConfig, EstimatorConfig,
-    TermConfig, to_dict,
+    ALIGNMENTS, ALL_TERMS, EXPONENT_RANGE, GYRO_TERM, MAX_GYRO_CALIBRATION, MAX_WEIGHT, N_COMPONENTS, TERMS,
+    ClimberConfig, EstimatorConfig, TermConfig, to_dict,
 )
 
 SPACE_FORMAT = 1
@@ -60,7 +63,12 @@ SPACE_SCHEMA: dict[str, dict[str, tuple[Any, bool]]] = {
                 "halvings": (NumberOrRange(Interval(0, 40, integer=True)), True),
                 "passes": (NumberOrRange(Interval(1, 100, integer=True)), True),
                 "stateless": (OneOf((False, True, "search")), True)},
+    "gyro": {"search": (IsBool, True), "calibration": (Interval(0.0, MAX_GYRO_CALIBRATION), True)},
 }
+#: A space file without [gyro] means no gyro genes (every space from before gyros).
+_NO_GYRO = {"search": False, "calibration": 0.0}
+#: The hand-set gyro term the gyro space's seeds carry (measured on heldout+gyro, docs/model.md).
+HANDSET_GYRO = TermConfig(weight=10.0, exponent=2.0, components=(1.0, 1.0, 1.0))
 
 
 def _check_space(data: Any, source: str) -> None:
@@ -69,6 +77,8 @@ def _check_space(data: Any, source: str) -> None:
     if isinstance(data, dict) and data.get("family", "climber") != "climber":
         raise ConfigError(f"{source}: family: a space of estimator family {data['family']!r}, "
                           f"but this is the climber's space reader")
+    if isinstance(data, dict) and "gyro" not in data:
+        data = {**data, "gyro": _NO_GYRO}
     check_sections(data, SPACE_SCHEMA, source, allowed_extra=("format", "family"))
     w = data["weights"]
     if not w["low"] < w["high"]:
@@ -111,6 +121,8 @@ class ClimberSpace:
         halvings: a fixed count, or an integer (low, high) gene.
         passes: a fixed count, or an integer (low, high) gene.
         stateless: "search" (a gene) or the fixed value.
+        gyro: the gyro term's genes are in the space (for streams with MotionPlus rates).
+        gyro_calibration: with ``gyro``, the configs' bias window (s) at the stream's start.
     """
 
     weight_range: Range = (1e-6, 1e3)
@@ -123,7 +135,13 @@ class ClimberSpace:
     halvings: int | Range = 16
     passes: int | Range = 1
     stateless: bool | str = "search"
+    gyro: bool = False
+    gyro_calibration: float = 1.0
     genes: GeneSpace = field(init=False, repr=False, compare=False)
+
+    @property
+    def terms(self) -> tuple[str, ...]:
+        return ALL_TERMS if self.gyro else TERMS
 
     def __post_init__(self) -> None:
         _check_space(self.to_dict(), "<space>")
@@ -134,7 +152,7 @@ class ClimberSpace:
     def _build_genes(self) -> list[Gene]:
         genes: list[Gene] = []
         lo, hi = self.weight_range
-        for t in TERMS:
+        for t in self.terms:
             if self.weight_off:
                 genes.append(Gene(f"{t}.on", "choice", choices=(False, True)))
             genes.append(Gene(f"{t}.weight", "log", lo, hi))
@@ -168,7 +186,7 @@ class ClimberSpace:
         g = dict(zip(self.genes.names, (float(v) for v in self.genes.check_genome(genome))))
         chosen = {gene.name: gene.choices[int(g[gene.name])] for gene in self.genes.genes if gene.categorical}
         terms = {}
-        for t in TERMS:
+        for t in self.terms:
             on = chosen.get(f"{t}.on", True)
             weight = g[f"{t}.weight"] if on else 0.0
             exponent = float(chosen[f"{t}.exponent"]) if f"{t}.exponent" in chosen else g[f"{t}.exponent"]
@@ -182,9 +200,11 @@ class ClimberSpace:
             halvings=int(g["climber.halvings"]) if "climber.halvings" in g else int(self.halvings),
             passes=int(g["climber.passes"]) if "climber.passes" in g else int(self.passes),
             stateless=bool(chosen.get("climber.stateless", self.stateless)),
+            **({"start_pose": CALIBRATION_POSE} if self.gyro else {}),
         )
+        gyro = {"gyro_calibration": self.gyro_calibration} if self.gyro else {}
         return EstimatorConfig(**terms, alignment=chosen.get("dynamic.alignment", self.alignment),
-                               bounds=DEFAULT_LIMITS, climber=climber)
+                               bounds=DEFAULT_LIMITS, climber=climber, **gyro)
 
     def encode(self, config: EstimatorConfig) -> np.ndarray:
         """The genome of a config; :class:`ConfigError` naming the setting if the space cannot
@@ -210,7 +230,7 @@ class ClimberSpace:
             if v != want:
                 raise ConfigError(f"{name} = {v!r} is fixed at {want!r} in this space")
 
-        for t in TERMS:
+        for t in self.terms:
             term = config.term(t)
             if term.weight == 0.0:
                 if not self.weight_off:
@@ -242,7 +262,11 @@ class ClimberSpace:
             put("climber.stateless", c.stateless)
         else:
             fixed("climber.stateless", c.stateless, self.stateless)
-        fixed("climber.start_pose", c.start_pose, ClimberConfig().start_pose)
+        fixed("climber.start_pose", c.start_pose, CALIBRATION_POSE if self.gyro else ClimberConfig().start_pose)
+        if self.gyro:
+            fixed("gyro.calibration", config.gyro_calibration, self.gyro_calibration)
+        else:
+            fixed("gyro", (config.gyro, config.gyro_calibration), (EstimatorConfig().gyro, 0.0))
         fixed("domain bounds", config.bounds, DEFAULT_LIMITS)
         return np.array([values[n] for n in self.genes.names], dtype=float)
 
@@ -265,7 +289,7 @@ class ClimberSpace:
         def num_or_range(v: Any, cast: type) -> Any:
             return [cast(v[0]), cast(v[1])] if isinstance(v, tuple) else cast(v)
 
-        return {
+        out = {
             "format": SPACE_FORMAT,
             "weights": {"low": float(self.weight_range[0]), "high": float(self.weight_range[1]), "off": self.weight_off},
             "exponents": exps,
@@ -276,11 +300,15 @@ class ClimberSpace:
                         "passes": num_or_range(self.passes, int),
                         "stateless": self.stateless},
         }
+        if self.gyro:  # written only for a gyro space: older space files stay byte for byte
+            out["gyro"] = {"search": True, "calibration": float(self.gyro_calibration)}
+        return out
 
     @staticmethod
     def from_dict(data: dict[str, Any], source: str = "<space>") -> "ClimberSpace":
         _check_space(data, source)
         e, c, cl = data["exponents"], data["components"], data["climber"]
+        gy = data.get("gyro", _NO_GYRO)
 
         def num_or_range(v: Any, cast: type) -> Any:
             return (cast(v[0]), cast(v[1])) if isinstance(v, list) else cast(v)
@@ -296,12 +324,14 @@ class ClimberSpace:
             halvings=num_or_range(cl["halvings"], int),
             passes=num_or_range(cl["passes"], int),
             stateless=cl["stateless"],
+            gyro=gy["search"], gyro_calibration=float(gy["calibration"]) if gy["search"] else 1.0,
         )
 
     def seeds(self) -> list[np.ndarray]:
         """The hand-set configs as genomes, with this space's fixed climber settings put in (so a
         space that fixes, say, fewer halvings still starts from the thesis's weights); configs
-        the space cannot represent are left out."""
+        the space cannot represent are left out. A gyro space has each of them twice: without
+        the gyro term and with :data:`HANDSET_GYRO`, from the calibration pose."""
         from evo.handset import HANDSET
 
         out = []
@@ -310,11 +340,19 @@ class ClimberSpace:
                      if not isinstance(getattr(self, k), tuple)}
             if self.stateless != "search":
                 fixed["stateless"] = self.stateless
-            try:
-                out.append(self.encode(replace(config, climber=replace(config.climber, **fixed))))
-            except ConfigError:
-                continue
+            variants = [replace(config, climber=replace(config.climber, **fixed))]
+            if self.gyro:
+                cal = replace(variants[0], climber=replace(variants[0].climber, start_pose=CALIBRATION_POSE),
+                              gyro_calibration=self.gyro_calibration)
+                variants = [cal, replace(cal, gyro=HANDSET_GYRO)]
+            for v in variants:
+                try:
+                    out.append(self.encode(v))
+                except ConfigError:
+                    continue
         return out
 
 
 DEFAULT_SPACE = ClimberSpace()
+#: The default space for scenarios with gyros ("+gyro" sets).
+GYRO_SPACE = ClimberSpace(gyro=True)

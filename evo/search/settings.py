@@ -113,7 +113,7 @@ class RunSettings:
         if not get_family(self.estimator).searchable:
             raise ConfigError(f"estimator family {self.estimator!r} has no search space to evolve")
         if self.space is None:
-            object.__setattr__(self, "space", default_space(self.estimator))
+            object.__setattr__(self, "space", default_space(self.estimator, gyro=split_set(self.scenario_set)[1]))
         resolve_params(get_strategy(self.strategy), dict(self.strategy_params))
 
     @property
