@@ -193,7 +193,7 @@ def test_the_gyro_space_has_gyro_genes_and_runs_on_gyro_sets_pick_it():
         np.testing.assert_array_equal(GYRO_SPACE.encode(GYRO_SPACE.decode(s)), s)
     assert ClimberSpace.from_dict(GYRO_SPACE.to_dict()) == GYRO_SPACE
     assert "gyro" not in DEFAULT_SPACE.to_dict()
-    with pytest.raises(Exception, match="gyro"):
-        DEFAULT_SPACE.encode(GYRO_CONFIG)
+    with pytest.raises(Exception, match="gyro = .* is fixed"):
+        DEFAULT_SPACE.encode(replace(GYRO_CONFIG, climber=replace(GYRO_CONFIG.climber, start_pose=(0.0,) * 7)))
     assert RunSettings(name="g", scenario_set="train+gyro").space == GYRO_SPACE
     assert RunSettings(name="g", scenario_set="train").space == DEFAULT_SPACE
