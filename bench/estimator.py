@@ -1,6 +1,7 @@
 """Benchmark: frames per second of the compiled estimator kernel and of the reference
-estimator in the same run, with their ratio; of the kalman family's filter (compiled, one
-core, on the same scenario); and of the simulator.
+estimator in the same run, with their ratio; of the kernel with the gyro term against the
+same config without it, on one stream with MotionPlus rates (issue 13: within 30 %); of the
+kalman family's filter (compiled, one core, on the same scenario); and of the simulator.
 
     python bench/estimator.py [--duration 60] [--reference-frames 120] [--config TOML] [--kalman TOML]
 
@@ -18,7 +19,11 @@ import numpy as np
 
 from evo.estimator import Estimator, EstimatorConfig, load_config
 from evo.estimator.kalman import KalmanConfig, KalmanEstimator, load_kalman_config
-from evo.fitness.scenario import NoiseSpec, ScenarioSpec, simulate
+from dataclasses import replace
+
+from evo.arm.geometry import CALIBRATION_POSE
+from evo.estimator.space import HANDSET_GYRO
+from evo.fitness.scenario import GyroSpec, NoiseSpec, ScenarioSpec, simulate
 
 
 def best_rate(fn, frames: int, repeats: int) -> float:
@@ -53,6 +58,15 @@ def main() -> None:
     r_rate = best_rate(lambda: ref.run(t[:n], obs[:n]), n, 1)
     same = np.abs(ref.run(t[:n], obs[:n]) - kernel.run(t[:n], obs[:n])).max()
 
+    # the gyro term: the same config from the calibration pose, with and without the term
+    gsc = simulate(replace(spec, gyro=GyroSpec(zero_offset=1.0, noise=0.3, drift=0.02), calibration=1.0))
+    gt, gobs, gyro = gsc.frames.t, gsc.frames.observed, gsc.frames.gyro
+    cal = replace(config, climber=replace(config.climber, start_pose=CALIBRATION_POSE), gyro_calibration=1.0)
+    g_off, g_on = Estimator(cal, gsc.geometry), Estimator(replace(cal, gyro=HANDSET_GYRO), gsc.geometry)
+    g_on.run(gt[:3], gobs[:3], gyro[:3])
+    off_rate = best_rate(lambda: g_off.run(gt, gobs, gyro), len(gt), args.repeats)
+    on_rate = best_rate(lambda: g_on.run(gt, gobs, gyro), len(gt), args.repeats)
+
     kcfg = load_kalman_config(args.kalman) if args.kalman else KalmanConfig()
     kf = KalmanEstimator(kcfg, sc.geometry)
     kf.run(t[:3], obs[:3])  # compile (or load the cache) before timing
@@ -76,6 +90,8 @@ def main() -> None:
     print(f"kernel     {k_rate:12,.0f} frames/s   ({len(t)} frames, {args.regime}, one core)")
     print(f"reference  {r_rate:12,.1f} frames/s   ({n} frames)")
     print(f"ratio      {k_rate / r_rate:12,.0f} x      (largest angle difference on the shared frames: {same:.1e} rad)")
+    print(f"gyro term  {on_rate:12,.0f} frames/s   (the same config without it: {off_rate:,.0f}; "
+          f"{on_rate / off_rate:.2f} x)")
     print(f"kalman     {kf_rate:12,.0f} frames/s   ({len(t)} frames, {kcfg.state} state, "
           f"{kcfg.iterations} iteration(s), one core; {kf_rate / k_rate:.2f} x the kernel)")
     if kref is not None:
