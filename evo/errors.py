@@ -23,3 +23,8 @@ class FramesError(EvoError):
 
 class ScenarioError(EvoError):
     """A scenario spec, regime or scenario set is unknown or invalid."""
+
+
+class StreamError(EvoError, ValueError):
+    """A stream an estimator cannot run on (a ValueError too, as estimators raise for bad input):
+    for example a config with a gyro term given frames without gyro columns."""

@@ -197,3 +197,26 @@ def test_the_gyro_space_has_gyro_genes_and_runs_on_gyro_sets_pick_it():
         DEFAULT_SPACE.encode(replace(GYRO_CONFIG, climber=replace(GYRO_CONFIG.climber, start_pose=(0.0,) * 7)))
     assert RunSettings(name="g", scenario_set="train+gyro").space == GYRO_SPACE
     assert RunSettings(name="g", scenario_set="train").space == DEFAULT_SPACE
+
+
+def test_simulate_writes_gyro_columns_and_refuses_gyro_options_without_gyro(tmp_path, capsys):
+    from evo.cli import main
+    out = tmp_path / "g.csv"
+    assert main(["simulate", "--regime", "slow", "--duration", "3", "--gyro", "--gyro-noise", "0.3", "-o", str(out)]) == 0
+    f = read_frames(out)
+    spec = ScenarioSpec(regime="slow", duration=3.0, gyro=GyroSpec(noise=0.3), calibration=1.0)
+    np.testing.assert_array_equal(f.gyro_counts, simulate(spec).frames.gyro_counts)
+    assert main(["simulate", "--duration", "3", "--gyro-drift", "0.1", "-o", str(tmp_path / "x.csv")]) == 2
+    assert "--gyro-drift: not used without --gyro" in capsys.readouterr().err
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_evaluate_names_the_missing_gyro_in_one_line(tmp_path, capsys):
+    from evo.cli import main
+    from evo.estimator import save_config
+    cfg = tmp_path / "g.toml"
+    save_config(GYRO_CONFIG, cfg)
+    assert main(["evaluate", "--config", str(cfg), "--scenarios", "heldout", "--regimes", "slow", "--count", "1",
+                 "--duration", "3"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "gyro term but the stream has no gyro columns" in err[0]

@@ -13,7 +13,7 @@ from evo.atomic import atomic_path
 from evo.arm.geometry import DEFAULT_GEOMETRY, ArmGeometry
 from evo.errors import ConfigError, EvoError, ScenarioError
 from evo.estimator.registry import load_config
-from evo.fitness.scenario import REGIMES, NoiseSpec, ScenarioSpec
+from evo.fitness.scenario import REGIMES, GyroSpec, NoiseSpec, ScenarioSpec
 
 
 def add_geometry_args(p: argparse.ArgumentParser) -> None:
@@ -57,14 +57,38 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
                    help="each unit's zero offset, uniform in ±COUNTS per axis (default: 0)")
     n.add_argument("--mount-shift", type=float, default=0.0, metavar="M", help="std of mount position errors (default: 0)")
     n.add_argument("--mount-tilt", type=float, default=0.0, metavar="RAD", help="std of mount orientation errors (default: 0)")
+    g = p.add_argument_group("gyros (a Wii MotionPlus on each unit; docs/model.md \"Gyros\")")
+    g.add_argument("--gyro", action="store_true", help="sense each unit's angular velocity too (gyro columns w*, gc*, gs*, go*)")
+    g.add_argument("--gyro-no-quantise", action="store_true", default=None,
+                   help="give the estimator exact rates plus noise, not 14-bit counts")
+    g.add_argument("--gyro-zero-offset", type=float, default=None, metavar="DEG_S",
+                   help="each unit's gyro bias, uniform in ±DEG_S per axis (default: 0)")
+    g.add_argument("--gyro-noise", type=float, default=None, metavar="DEG_S", help="std of per-sample gyro noise (default: 0)")
+    g.add_argument("--gyro-drift", type=float, default=None, metavar="DEG_S",
+                   help="the bias's random walk, DEG_S per square-root second (default: 0)")
+    g.add_argument("--calibration", type=float, default=None, metavar="S",
+                   help="seconds in the calibration pose (arm hanging, remote pointing forward) before the motion "
+                        "(default: 0; 1 with --gyro)")
+
+
+def gyro_from_args(args: argparse.Namespace) -> tuple[GyroSpec | None, float]:
+    """The gyro spec and calibration seconds of the --gyro options (refused without --gyro)."""
+    options = ("gyro_no_quantise", "gyro_zero_offset", "gyro_noise", "gyro_drift")
+    if not getattr(args, "gyro", False):
+        refuse_ignored(args, options, "without --gyro")
+        return None, args.calibration or 0.0
+    spec = GyroSpec(quantise=not args.gyro_no_quantise, zero_offset=args.gyro_zero_offset or 0.0,
+                    noise=args.gyro_noise or 0.0, drift=args.gyro_drift or 0.0)
+    return spec, 1.0 if args.calibration is None else args.calibration
 
 
 def spec_from_args(args: argparse.Namespace) -> ScenarioSpec:
     noise = NoiseSpec(quantise=not args.no_quantise, idle_noise=args.idle_noise, zero_offset=args.zero_offset,
                       mount_shift=args.mount_shift, mount_tilt=args.mount_tilt)
+    gyro, calibration = gyro_from_args(args)
     return ScenarioSpec(seed=args.seed, regime=args.regime or "all", movement_time=args.movement_time,
                         duration=60.0 if args.duration is None else args.duration, dt=args.dt, jitter=args.jitter, noise=noise,
-                        geometry=geometry_from_args(args))
+                        geometry=geometry_from_args(args), gyro=gyro, calibration=calibration)
 
 
 def refuse_ignored(args: argparse.Namespace, names: tuple[str, ...], why: str) -> None:
@@ -130,6 +154,6 @@ def check_output(path: str | None, suffixes: tuple[str, ...]) -> Path | None:
     return p
 
 
-__all__ = ["add_geometry_args", "geometry_from_args", "add_scenario_args", "spec_from_args", "refuse_ignored",
+__all__ = ["gyro_from_args", "add_geometry_args", "geometry_from_args", "add_scenario_args", "spec_from_args", "refuse_ignored",
            "check_not_an_input", "write_angles",
            "read_config", "write_table", "check_output", "ConfigError"]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from evo.cli.common import add_geometry_args, add_scenario_args, check_output, refuse_ignored, spec_from_args
+from evo.cli.common import (add_geometry_args, add_scenario_args, check_output, gyro_from_args, refuse_ignored,
+                            spec_from_args)
 from evo.fitness.frames import write_frames
 from evo.fitness.scenario import NoiseSpec, simulate
 
@@ -17,7 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "their derivatives da*/dda*, exact readings r<sensor><axis> (m/s²), counts c*, and "
                     "the readings the estimator sees, o*.",
         epilog="Examples: evo simulate --regime slow --seed 3 --duration 30 -o slow.parquet; "
-               "evo simulate --mocap cmu_02_09_swordplay --arm right --start 1 --end 5 -o sword.parquet",
+               "evo simulate --mocap cmu_02_09_swordplay --arm right --start 1 --end 5 -o sword.parquet; "
+               "evo simulate --regime slow --gyro --gyro-noise 0.3 -o slow-gyro.parquet (MotionPlus rates too)",
     )
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="frames file to write (.parquet or .csv)")
     add_scenario_args(p)
@@ -43,8 +45,10 @@ def mocap_spec_from_args(args: argparse.Namespace):
     noise = NoiseSpec(quantise=not args.no_quantise, idle_noise=args.idle_noise, zero_offset=args.zero_offset,
                       mount_shift=args.mount_shift, mount_tilt=args.mount_tilt)
     smoothing = DEFAULT_SMOOTHING if args.smoothing is None else args.smoothing
+    gyro, calibration = gyro_from_args(args)
     return MocapSpec(clip=args.mocap, arm=args.arm or "right", start=args.start, end=args.end, dt=args.dt,
-                     jitter=args.jitter, seed=args.seed, noise=noise, smoothing=smoothing)
+                     jitter=args.jitter, seed=args.seed, noise=noise, smoothing=smoothing, gyro=gyro,
+                     calibration=calibration)
 
 
 def run(args: argparse.Namespace) -> int:

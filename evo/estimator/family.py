@@ -21,6 +21,7 @@ from typing import Any, Callable, Protocol, Sequence
 import numpy as np
 
 from evo.arm.geometry import ArmGeometry
+from evo.errors import StreamError
 from evo.search.genes import GeneSpace
 
 
@@ -67,7 +68,7 @@ def gyro_rows(gyro: np.ndarray | None, n: int) -> np.ndarray | None:
 def require_gyro(gyro: np.ndarray | None, who: str) -> None:
     """One clear line for a config with a gyro term given a stream without gyros."""
     if gyro is None:
-        raise ValueError(f"{who} has a gyro term but the stream has no gyro columns "
+        raise StreamError(f"{who} has a gyro term but the stream has no gyro columns "
                          f"(record with a MotionPlus, or use a <set>+gyro scenario set)")
 
 
