@@ -16,7 +16,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from evo.arm.geometry import ArmGeometry
-from evo.estimator import BASELINES, make_estimator
+from evo.estimator import BASELINES
+from evo.estimator.registry import estimate_frames
 from evo.fitness.frames import Frames, read_frames
 from evo.view.scene import Scene, scene_from_frames
 
@@ -69,7 +70,7 @@ def estimate(source: Source, target: Target) -> np.ndarray:
     f = source.frames
     if isinstance(target, str) and target not in BASELINES:
         raise ValueError(f"unknown baseline {target!r}; known: {', '.join(BASELINES)}")
-    return make_estimator(target, source.geometry).run(f.t, f.observed)
+    return estimate_frames(target, f, source.geometry)  # passes the gyro when the frames have it
 
 
 def scene_of(source: Source, targets: Mapping[str, Target]) -> Scene:
