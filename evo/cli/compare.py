@@ -20,7 +20,8 @@ from evo.report import figures as fig
 from evo.report.compare import CompareSettings, Comparison, compare, raw_aligned_pivot, score_pivot
 from evo.report.contenders import gather
 from evo.report.hypotheses import all_verdicts
-from evo.report.markdown import report_markdown, table_markdown, tidy_columns
+from evo.report.gyros import drift_pivot
+from evo.report.markdown import DRIFT_FIGURE, report_markdown, table_markdown, tidy_columns
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,9 +31,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "and on the fixed-T sweep, then write OUTDIR/compare.csv and compare.md (every metric), "
                     "sweep.csv, the figures (fitness over generations of each run, error against movement time, "
                     "angle error histograms, end-point error distributions) and report.md with the thesis's "
-                    "hypotheses H1-H3 and S1-S3 decided from the numbers. The two baselines (zeros, gravity) and "
+                    "hypotheses H1-H3 and S1-S3 decided from the numbers. With a set and its +gyro twin (heldout,heldout+gyro) the "
+                    "report has a Gyros section (each contender without and with gyros side by side); heading_drift.png "
+                    "draws the heading error over time. A contender that cannot run on a set (a gyro config on a set "
+                    "without gyros) shows n/a there, with the reason. The two baselines (zeros, gravity) and "
                     "every hand-set configuration (--handset folder) are always included.",
-        epilog="Example: evo compare runs/slow-1 runs/all-1 --regimes fast,medium,slow,all -o runs/compare",
+        epilog="Example: evo compare runs/slow-1 runs/all-1 --regimes fast,medium,slow,all -o runs/compare. "
+               "With gyros (issue 13): evo compare runs/slow-1 --scenarios heldout,heldout+gyro,mocap,mocap+gyro "
+               "-o runs/compare",
     )
     p.add_argument("contenders", nargs="*", metavar="CONFIG_OR_RUN",
                    help="an estimator config (.toml) or a run folder of 'evo evolve' (with best.toml)")
@@ -51,6 +57,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-sweep", action="store_true", help="skip the fixed-T sweep (no error-against-T figure; H1 not tested)")
     p.add_argument("--distribution", default=None, metavar="SET/REGIME",
                    help="where the error distribution figures are drawn (default: the first set, regime all)")
+    p.add_argument("--drift", default=None, metavar="SET",
+                   help="the set of the heading-drift figure, its first scenario per regime "
+                        "(default: the first +gyro set compared, else the first set)")
     p.add_argument("--handset", default="runs/handset", metavar="DIR",
                    help="folder of hand-set configurations, all included (default: runs/handset; "
                         "evo.handset's when the folder has none)")
@@ -81,7 +90,8 @@ def settings_from_args(args: argparse.Namespace) -> CompareSettings:
     return CompareSettings(sets=_names(args.scenarios, "scenarios"), regimes=_names(args.regimes, "regimes"),
                            count=args.count, duration=args.duration, dt=args.dt, objective=args.objective,
                            aggregate=args.aggregate, sweep=not args.no_sweep, sweep_count=args.sweep_count,
-                           distribution=distribution, n_jobs=args.n_jobs, logs_dir=args.logs_dir)
+                           distribution=distribution, n_jobs=args.n_jobs, logs_dir=args.logs_dir,
+                           drift=args.drift)
 
 
 def command_line(args: argparse.Namespace, s: CompareSettings) -> str:
@@ -98,7 +108,25 @@ def command_line(args: argparse.Namespace, s: CompareSettings) -> str:
         parts += ["--distribution", "/".join(s.distribution)]
     if s.logs_dir:
         parts += ["--logs-dir", s.logs_dir]
+    if s.drift:
+        parts += ["--drift", s.drift]
     return shlex.join(parts)
+
+
+def drift_figure(c: Comparison, out: Path) -> tuple[str, str] | None:
+    """The heading error over time on the drift set's first scenario per regime (issue 13);
+    (caption, file name), or None when nothing could be drawn."""
+    set_name = c.settings.drift_set
+    names = fig.drift_names(c.table, set_name)
+    kinds = dict(zip(c.table["contender"], c.table["kind"]))
+    panels = {f"{set_name}/{r}, scenario {c.trace_labels.get((s, r), '?')}": {n: per[n] for n in names if n in per}
+              for (s, r), per in c.traces.items() if s == set_name}
+    panels = {k: v for k, v in panels.items() if v}
+    if not panels:
+        return None
+    fig.plot_heading_drift(panels, kinds, f"Heading error against time ({set_name}, first scenario per regime)",
+                           out / DRIFT_FIGURE)
+    return f"Heading error against time, {set_name} (drift; growth per minute in the legend)", DRIFT_FIGURE
 
 
 def write_figures(c: Comparison, out: Path) -> dict[str, str]:
@@ -123,6 +151,9 @@ def write_figures(c: Comparison, out: Path) -> dict[str, str]:
         fig.plot_end_cdfs(errors, kinds, where, out / "end_point_cdf.png")
         written[f"Angle error distributions, {where} (thesis Appendix B)"] = "angle_errors.png"
         written[f"Cumulative end-point error distributions, {where} (thesis Appendix B)"] = "end_point_cdf.png"
+    drift = drift_figure(c, out)
+    if drift:
+        written[drift[0]] = drift[1]
     from evo.report.config_plot import compare_figures  # per regime: configuration plot and stills (issue 10)
     written.update(compare_figures(c, out))
     return written
@@ -159,6 +190,11 @@ def run(args: argparse.Namespace) -> int:
     print(score_pivot(c.table).to_string(float_format="{:.4f}".format))
     print("\nend-point MAE, raw and heading-aligned (m):")
     print(raw_aligned_pivot(c.table).to_string(float_format="{:.4f}".format))
+    print("\nheading drift: growth of |heading error| per minute (deg/min; mean over the scenarios):")
+    print(drift_pivot(c.table).to_string(float_format="{:+.1f}".format))
+    for (set_name, regime, name), why in c.unavailable.items():
+        if set_name != "sweep":
+            print(f"n/a: {name} on {set_name}/{regime}: {why}")
     for v in all_verdicts(c.table, c.sweep):
         print(f"{v.key}: {v.verdict}")
     print(f"wrote {out / 'report.md'}, compare.csv, compare.md"

@@ -9,7 +9,10 @@ same whatever ``n_jobs`` is. A worker runs :func:`evo.estimator.registry.estimat
 estimates (a pure function of its arguments), for configs of any family and baselines alike.
 
 The output is a tidy table: one row per (set, regime, contender) with the contender's kind,
-the objective's score and every metric of :attr:`evo.fitness.fitness.FitnessResult.breakdown`.
+the objective's score, every metric of :attr:`evo.fitness.fitness.FitnessResult.breakdown` and
+the heading drift (:mod:`evo.report.drift`, issue 13). A contender that cannot run on a set (a
+config with a gyro term on a set without gyros refuses it with a ValueError naming the gyro)
+gets a row of NaN with the reason in ``note``, and the comparison goes on.
 """
 
 from __future__ import annotations
@@ -29,8 +32,9 @@ from evo.estimator.registry import estimate
 from evo.fitness.fitness import AGGREGATE, FitnessResult, Objective, score_estimates
 from evo.fitness.metrics import frame_errors, wrap_angle
 from evo.fitness.scenario import REGIMES, Scenario
-from evo.fitness.scenarios import scenario_set
+from evo.fitness.scenarios import scenario_set, split_set
 from evo.report.contenders import Contender
+from evo.report.drift import HeadingError, heading_drift, heading_error, mean_drift
 
 #: The set of fixed-T scenarios behind the error-against-T figure; it has no regimes.
 SWEEP = "sweep"
@@ -57,6 +61,8 @@ class CompareSettings:
             figures (default: the first set, regime "all" if compared, else the last regime).
         n_jobs: joblib workers.
         logs_dir: the folder of registered sessions of the "logs" set.
+        drift: the set whose first scenario per regime the heading-drift figure shows
+            (default: the first ``+gyro`` set compared, else the first set).
     """
 
     sets: tuple[str, ...] = ("heldout",)
@@ -71,6 +77,7 @@ class CompareSettings:
     distribution: tuple[str, str] | None = None
     n_jobs: int = 2
     logs_dir: str | None = None
+    drift: str | None = None
 
     def __post_init__(self) -> None:
         if not self.sets:
@@ -92,6 +99,16 @@ class CompareSettings:
             if s not in self.sets or r not in self.regimes:
                 raise ScenarioError(f"the distribution figures' set/regime {s}/{r} is not among the compared "
                                     f"sets ({', '.join(self.sets)}) and regimes ({', '.join(self.regimes)})")
+        if self.drift is not None and self.drift not in self.sets:
+            raise ScenarioError(f"the heading-drift figure's set {self.drift!r} is not among the compared "
+                                f"sets ({', '.join(self.sets)})")
+
+    @property
+    def drift_set(self) -> str:
+        """The set of the heading-drift figure: ``drift``, else the first ``+gyro`` set, else the first."""
+        if self.drift is not None:
+            return self.drift
+        return next((s for s in self.sets if split_set(s)[1]), self.sets[0])
 
     @property
     def distribution_key(self) -> tuple[str, str]:
@@ -125,6 +142,11 @@ class Comparison:
         settings: what it was compared on.
         elapsed_s: wall time of the scoring, seconds.
         sizes: (scenarios, frames) of every (set, regime) scored.
+        unavailable: (set, regime, contender) -> why the contender could not run there
+            (the set "sweep" with regime "T<T>" for the sweep); its row's numbers are NaN.
+        traces: per (set, regime), per contender, the heading error over time of the first
+            scenario (for the heading-drift figure).
+        trace_labels: per (set, regime), the label of that scenario.
     """
 
     table: pd.DataFrame
@@ -134,6 +156,9 @@ class Comparison:
     settings: CompareSettings
     elapsed_s: float = 0.0
     sizes: dict[tuple[str, str], tuple[int, int]] = field(default_factory=dict)
+    unavailable: dict[tuple[str, str, str], str] = field(default_factory=dict)
+    traces: dict[tuple[str, str], dict[str, HeadingError]] = field(default_factory=dict)
+    trace_labels: dict[tuple[str, str], str] = field(default_factory=dict)
 
     @property
     def distribution_key(self) -> tuple[str, str]:
@@ -202,6 +227,50 @@ def evaluate(target: Any, scenarios: Sequence[Scenario], objective: Objective,
     return score_estimates(scenarios, est, objective, aggregate, aligned=True), (est if keep else None)
 
 
+@dataclass(frozen=True, eq=False)
+class TaskResult:
+    """What one (set, regime, contender) task gives back (see :func:`evaluate_task`).
+
+    Attributes:
+        result: the fitness result, None when the contender could not run on the set.
+        drift: the heading-drift columns (:func:`evo.report.drift.mean_drift`), empty when unavailable.
+        estimates: the estimates when asked for (the distribution figures), else None.
+        trace: the heading error over time of the first scenario, when asked for.
+        reason: why the contender could not run (None when it ran).
+    """
+
+    result: FitnessResult | None
+    drift: dict[str, float]
+    estimates: list[np.ndarray] | None = None
+    trace: HeadingError | None = None
+    reason: str | None = None
+
+
+def _needs_gyro(exc: ValueError, scenarios: Sequence[Scenario]) -> bool:
+    """Whether a refusal is a gyro config's on a stream without gyros (evo.estimator.family.require_gyro);
+    any other ValueError is a fault and is raised."""
+    no_gyro = any(getattr(sc.frames, "gyro", None) is None for sc in scenarios)
+    return no_gyro and "gyro" in str(exc).lower()
+
+
+def evaluate_task(target: Any, scenarios: Sequence[Scenario], objective: Objective, aggregate: str,
+                  keep: bool = False, trace: bool = False) -> TaskResult:
+    """One task of a comparison (what a worker runs; pure): the scores of :func:`evaluate`, the
+    heading drift of every scenario averaged, and, if asked, the estimates and the first
+    scenario's heading error over time. A gyro config on a set without gyros gives an
+    unavailable result with the estimator's reason instead of an error."""
+    try:
+        est = [estimate(target, sc) for sc in scenarios]
+    except ValueError as exc:
+        if not _needs_gyro(exc, scenarios):
+            raise
+        return TaskResult(result=None, drift={}, reason=str(exc))
+    res = score_estimates(scenarios, est, objective, aggregate, aligned=True)
+    errs = [heading_error(sc.frames.t, sc.frames.angles, e, sc.geometry) for sc, e in zip(scenarios, est)]
+    return TaskResult(result=res, drift=mean_drift([heading_drift(e) for e in errs]),
+                      estimates=est if keep else None, trace=errs[0] if trace else None)
+
+
 def stacked_errors(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray]) -> Errors:
     """Signed wrapped angle errors and end-point distances of every frame of every scenario."""
     angles, ends = [], []
@@ -211,12 +280,23 @@ def stacked_errors(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray
     return Errors(np.vstack(angles), np.vstack(ends))
 
 
-def _row(set_name: str, regime: str, c: Contender, objective: Objective, res: FitnessResult,
+def _row(set_name: str, regime: str, c: Contender, objective: Objective, task: TaskResult,
          scenarios: Sequence[Scenario]) -> dict:
+    """A table row; an unavailable task's metrics are left out (NaN in the table) and its reason is the note."""
+    res = task.result
     return {"set": set_name, "regime": regime, "contender": c.name, "kind": c.kind,
             "evolved_for": c.evolved_for or "", "evolved_from": c.evolved_from or "",
-            "objective": objective.name, "score": res.score, "scenarios": len(scenarios),
-            "frames": sum(len(s) for s in scenarios), **res.breakdown}
+            "objective": objective.name, "score": res.score if res is not None else float("nan"),
+            "scenarios": len(scenarios), "frames": sum(len(s) for s in scenarios), "note": task.reason or "",
+            **(res.breakdown if res is not None else {}), **task.drift}
+
+
+def _table(rows: list[dict]) -> pd.DataFrame:
+    """Rows to a table whose metric columns follow the first available row's order (rows of
+    unavailable tasks lack them, and pandas would otherwise order columns by first appearance)."""
+    t = pd.DataFrame(rows)
+    full = next((r for r in rows if not r["note"]), rows[0])
+    return t[list(full) + [c for c in t.columns if c not in full]]
 
 
 def compare(contenders: Sequence[Contender], settings: CompareSettings = CompareSettings(),
@@ -251,25 +331,37 @@ def compare(contenders: Sequence[Contender], settings: CompareSettings = Compare
 
     # Ordered results: joblib's default return_as="list" keeps submission order (joblib.Parallel docs).
     results = Parallel(n_jobs=settings.n_jobs, backend="loky")(
-        delayed(evaluate)(c.target, scen(k), objective, settings.aggregate, keep=(k == keep_key))
+        delayed(evaluate_task)(c.target, scen(k), objective, settings.aggregate, keep=(k == keep_key),
+                               trace=k[0] != SWEEP)
         for k, c in tasks)
 
     rows, sweep_rows, errors = [], [], {}
-    for (key, c), (res, est) in zip(tasks, results):
+    unavailable: dict[tuple[str, str, str], str] = {}
+    traces: dict[tuple[str, str], dict[str, HeadingError]] = {}
+    for (key, c), task in zip(tasks, results):
         if key[0] == SWEEP:
             T = key[1]
-            row = _row(SWEEP, f"T{T:g}", c, objective, res, sweep_sc[T])
+            row = _row(SWEEP, f"T{T:g}", c, objective, task, sweep_sc[T])
             sweep_rows.append({**row, "T": T})
+            if task.reason:
+                unavailable[(SWEEP, f"T{T:g}", c.name)] = task.reason
             continue
-        rows.append(_row(*key, c, objective, res, scenarios[key]))
-        if est is not None:
-            errors[c.name] = stacked_errors(scenarios[key], est)
+        rows.append(_row(*key, c, objective, task, scenarios[key]))
+        if task.reason:
+            unavailable[(*key, c.name)] = task.reason
+        if task.estimates is not None:
+            errors[c.name] = stacked_errors(scenarios[key], task.estimates)
+        if task.trace is not None:
+            traces.setdefault(key, {})[c.name] = task.trace
     elapsed = time.perf_counter() - t0
     say(f"scored in {elapsed:.1f} s")
-    table = pd.DataFrame(rows)
-    sweep_table = pd.DataFrame(sweep_rows) if sweep_rows else None
+    if unavailable:
+        say(f"{len(unavailable)} task(s) n/a (the contender cannot run on that set; see the report)")
+    table = _table(rows)
+    sweep_table = _table(sweep_rows) if sweep_rows else None
     return Comparison(table=table, sweep=sweep_table, errors=errors, contenders=list(contenders),
-                      settings=settings, elapsed_s=elapsed, sizes=sizes)
+                      settings=settings, elapsed_s=elapsed, sizes=sizes, unavailable=unavailable,
+                      traces=traces, trace_labels={k: v[0].spec.label for k, v in scenarios.items()})
 
 
 def score_pivot(table: pd.DataFrame, value: str = "score") -> pd.DataFrame:

@@ -115,6 +115,7 @@ def plot_divergence_strip(scenario: Scenario, estimates: Mapping[str, np.ndarray
 
 def _best(table, set_name: str, regime: str, kinds: tuple[str, ...]) -> str | None:
     t = table[(table["set"] == set_name) & (table["regime"] == regime) & table["kind"].isin(kinds)]
+    t = t[t["score"].notna()]  # n/a rows: the contender could not run on the set
     return None if t.empty else str(t.loc[t["score"].idxmin(), "contender"])
 
 

@@ -5,7 +5,9 @@ Appendix B "Cumulative error distributions"; SPEC §6).
 - error against movement time T (the thesis's Appendix A plot): one line per contender,
   baselines included, for the mean end-point error and the tip error;
 - per-angle histograms of the signed wrapped angle errors and cumulative distributions of the
-  end-point errors (the thesis's Appendix B), on one set and regime.
+  end-point errors (the thesis's Appendix B), on one set and regime;
+- heading error against time (issue 13, what gyros buy): |heading error| of each contender on
+  one scenario per regime, with its least-squares growth per minute (:mod:`evo.report.drift`).
 
 The numbers behind each plot come from small pure functions (:func:`error_vs_t_points`,
 :func:`cdf_points`, :func:`histogram_counts`) so that they can be tested apart from the drawing.
@@ -31,6 +33,7 @@ from evo.atomic import atomic_path  # noqa: E402
 from evo.errors import ConfigError, one_line  # noqa: E402
 from evo.fitness.metrics import UNITS  # noqa: E402
 from evo.report.compare import Errors  # noqa: E402
+from evo.report.drift import HeadingError, heading_drift, least_squares_slope  # noqa: E402
 from evo.report.hypotheses import ZEROS, best_estimator, crossings  # noqa: E402
 
 HISTORY_COLUMNS: tuple[str, ...] = ("generation", "best", "mean", "best_so_far")
@@ -179,6 +182,7 @@ def pick_for_distributions(table: pd.DataFrame, where: tuple[str, str], start: s
     baselines, the starting configuration, the best hand-set configuration on ``where`` and
     every evolved run or config (up to ``limit`` names in all)."""
     t = table[(table["set"] == where[0]) & (table["regime"] == where[1])]
+    t = t[t["score"].notna()]  # n/a rows: the contender could not run on the set
     names = list(t.loc[t["kind"] == "baseline", "contender"])
     hand = t[t["kind"] == "handset"]
     if start in set(hand["contender"]):
@@ -235,4 +239,40 @@ def plot_end_cdfs(errors: Mapping[str, Errors], kinds: Mapping[str, str], where:
     axes[0].set_ylabel("fraction of frames with error ≤ x")
     axes[-1].legend(loc="lower right", fontsize=8, title="contender")
     fig.suptitle(f"Cumulative end-point error distributions ({where})")
+    return save_png(fig, path)
+
+
+# ---------------------------------------------------------------- heading drift
+
+def drift_names(table: pd.DataFrame, set_name: str) -> list[str]:
+    """Who the heading-drift figure draws: :func:`pick_for_distributions` of every regime of the set, pooled."""
+    regimes = dict.fromkeys(table.loc[table["set"] == set_name, "regime"])
+    return list(dict.fromkeys(n for r in regimes for n in pick_for_distributions(table, (set_name, r))))
+
+
+def plot_heading_drift(traces: Mapping[str, Mapping[str, HeadingError]], kinds: Mapping[str, str],
+                       title: str, path: Path) -> Path:
+    """One panel per regime (``traces``: panel title -> contender -> heading error over time):
+    |heading error| against time, one line per contender, its least-squares line dotted and
+    its growth per minute in the legend."""
+    panels = list(traces.items())
+    fig, axes = plt.subplots(len(panels), 1, figsize=(11, 3.2 * len(panels)), squeeze=False, sharex=False)
+    for ax, (where, per) in zip(axes[:, 0], panels):
+        styles = _styles({n: kinds.get(n, "config") for n in per})
+        for name, err in per.items():
+            st = styles[name]
+            d = heading_drift(err)
+            t, a = err.t, err.absolute
+            ax.plot(t, a, color=st["color"], lw=min(st["lw"], 1.6), ls=st["ls"],
+                    label=f"{name}: {d.slope_per_min:+.1f} °/min")
+            b = least_squares_slope(t, a)
+            ax.plot(t, a.mean() + b * (t - t.mean()), color=st["color"], lw=0.8, ls=":")
+        ax.set_title(where, fontsize=9)
+        ax.set_ylabel("|heading error| (°)")
+        ax.set_ylim(0, 180)
+        ax.set_yticks([0, 45, 90, 135, 180])
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, title="growth per minute")
+    axes[-1, 0].set_xlabel("t (s)")
+    fig.suptitle(title)
     return save_png(fig, path)

@@ -264,7 +264,14 @@ def s3(table: pd.DataFrame) -> Verdict:
                     lines)
 
 
+def scored(table: pd.DataFrame | None) -> pd.DataFrame | None:
+    """The rows with a score: a contender that could not run on a set (n/a, NaN score) is not
+    compared there (a gyro config on a set without gyros)."""
+    return table if table is None or "score" not in table else table[table["score"].notna()]
+
+
 def all_verdicts(table: pd.DataFrame, sweep: pd.DataFrame | None) -> list[Verdict]:
+    table, sweep = scored(table), scored(sweep)
     return [h1(table, sweep), h2(table), h3(table), s1(table), s2(table), s3(table)]
 
 

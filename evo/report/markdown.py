@@ -11,11 +11,15 @@ from typing import Mapping
 import pandas as pd
 
 from evo.report.compare import ID_COLUMNS, Comparison, raw_aligned_pivot, score_pivot
+from evo.report.gyros import drift_markdown, gyros_markdown, unavailable_markdown
 from evo.report.hypotheses import hypotheses_markdown, primary_set
 
 #: The metrics shown per regime in the report (all of them are in compare.csv).
 KEY_METRICS: tuple[str, ...] = ("positions_mae", "elbow_mae", "wrist_mae", "tip_mae", "angles_mae", "positions_mse",
-                                "aligned_positions_mae", "aligned_tip_mae", "heading_mae")
+                                "aligned_positions_mae", "aligned_tip_mae", "heading_mae",
+                                "heading_drift_per_min")
+#: The name of the heading-drift figure (written by evo.cli.compare).
+DRIFT_FIGURE = "heading_drift.png"
 
 
 def table_markdown(table: pd.DataFrame, digits: int = 4) -> str:
@@ -24,10 +28,11 @@ def table_markdown(table: pd.DataFrame, digits: int = 4) -> str:
 
 
 def _bold_best(p: pd.DataFrame, digits: int) -> pd.DataFrame:
-    """Numbers as text, the lowest of each column in bold."""
-    out = p.map(lambda v: f"{v:.{digits}f}")
+    """Numbers as text ("n/a" where a contender could not run), the lowest of each column in bold."""
+    out = p.map(lambda v: "n/a" if pd.isna(v) else f"{v:.{digits}f}")
     for col in p.columns:
-        out.loc[p[col].idxmin(), col] = f"**{p[col].min():.{digits}f}**"
+        if p[col].notna().any():
+            out.loc[p[col].idxmin(), col] = f"**{p[col].min():.{digits}f}**"
     return out
 
 
@@ -83,12 +88,23 @@ def report_markdown(c: Comparison, figures: Mapping[str, str], command: str, dat
         f"## Scores: `{obj}` by set and regime\n",
         "Lowest of each column in bold.\n",
         _bold_best(score_pivot(t), digits).to_markdown() + "\n",
+        unavailable_markdown(c.unavailable),
     ]
     if "aligned_positions_mae" in t:
         out += ["## End-point MAE, raw and heading-aligned, by set and regime (m)\n",
                 "Aligned: each estimated frame turned about the vertical through the shoulder onto the truth "
                 "(the heading no accelerometer can observe; docs/model.md). Lowest of each column in bold.\n",
                 _bold_best(raw_aligned_pivot(t), digits).to_markdown() + "\n"]
+    gyros = gyros_markdown(t, s.sets)
+    if gyros:
+        out.append(gyros)
+    from evo.report.figures import drift_names  # who the drift figure draws
+
+    drift_set = s.drift_set
+    drift = drift_markdown(t, c.traces, c.trace_labels, drift_set,
+                           DRIFT_FIGURE if DRIFT_FIGURE in figures.values() else None, drift_names(t, drift_set))
+    if drift:
+        out.append(drift)
     for regime in dict.fromkeys(t.loc[t["set"] == ps, "regime"]):
         part = t[(t["set"] == ps) & (t["regime"] == regime)].set_index("contender")
         metrics = [m for m in KEY_METRICS if m in part]

@@ -1,0 +1,169 @@
+"""What gyros buy, in the compare report (issue 13; SPEC §6): each contender's end-point MAE,
+raw and heading-aligned, on a scenario set without gyros and on its ``+gyro`` twin side by
+side; the heading drift (:mod:`evo.report.drift`) per set and regime; and the contenders that
+could not run somewhere, with the reason once.
+
+Pure functions from a comparison's table to tables and Markdown text; the figure is
+:func:`evo.report.figures.plot_heading_drift`.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from evo.fitness.scenarios import GYRO_SUFFIX, split_set
+
+#: The Gyros table's columns: (label, metric, with gyro?) in order.
+GYRO_COLUMNS: tuple[tuple[str, str, bool], ...] = (
+    ("raw", "positions_mae", False), ("raw +gyro", "positions_mae", True),
+    ("aligned", "aligned_positions_mae", False), ("aligned +gyro", "aligned_positions_mae", True),
+    ("heading °", "heading_mae", False), ("heading ° +gyro", "heading_mae", True),
+    ("drift °/min", "heading_drift_per_min", False), ("drift °/min +gyro", "heading_drift_per_min", True),
+)
+
+
+def gyro_pairs(sets: Sequence[str]) -> list[tuple[str, str]]:
+    """(set, set+gyro) for every compared set whose ``+gyro`` twin is compared too, in order."""
+    return [(s, s + GYRO_SUFFIX) for s in sets if not split_set(s)[1] and s + GYRO_SUFFIX in sets]
+
+
+def _value(table: pd.DataFrame, set_name: str, regime: str, contender: str, metric: str) -> float:
+    v = table.loc[(table["set"] == set_name) & (table["regime"] == regime) & (table["contender"] == contender), metric]
+    return float(v.iloc[0]) if len(v) and metric in table else float("nan")
+
+
+def pair_regimes(table: pd.DataFrame, base: str, twin: str) -> list[str]:
+    """The regimes scored on both sets of a pair, in the table's order (mocap: "all")."""
+    a = dict.fromkeys(table.loc[table["set"] == base, "regime"])
+    b = set(table.loc[table["set"] == twin, "regime"])
+    return [r for r in a if r in b]
+
+
+def gyro_table(table: pd.DataFrame, base: str, twin: str, regime: str) -> pd.DataFrame:
+    """Contenders down; raw and aligned end-point MAE (m), mean heading error (°) and heading
+    drift (°/min) on ``base`` and on ``twin`` side by side (NaN where a contender was n/a)."""
+    names = list(dict.fromkeys(table["contender"]))
+    data = {label: [_value(table, twin if g else base, regime, n, m) for n in names] for label, m, g in GYRO_COLUMNS}
+    return pd.DataFrame(data, index=pd.Index(names, name="contender"))
+
+
+def _fmt(p: pd.DataFrame, digits: Mapping[str, int], drift: bool = False) -> pd.DataFrame:
+    """Numbers as text ("n/a" for NaN), the best of each column in bold: the lowest error, and
+    for a drift column (all columns when ``drift``) the growth nearest 0 (a heading that
+    shrinks fast is not held either)."""
+    out = pd.DataFrame(index=p.index, columns=p.columns, dtype=object)
+    for col in p.columns:
+        d = digits.get(col, 3)
+        growth = drift or "drift" in col
+        sign = "+" if growth else ""
+        out[col] = [f"{v:{sign}.{d}f}" if np.isfinite(v) else "n/a" for v in p[col]]
+        b = _best(p, col, growth)
+        if b is not None:
+            out.loc[b[0], col] = f"**{b[1]:{sign}.{d}f}**"
+    return out
+
+
+def _best(p: pd.DataFrame, col: str, nearest_zero: bool = False) -> tuple[str, float] | None:
+    """The contender with the lowest value of a column (nearest 0 if ``nearest_zero``) and that value."""
+    s = p[col].dropna()
+    if not len(s):
+        return None
+    k = s.abs().idxmin() if nearest_zero else s.idxmin()
+    return str(k), float(s[k])
+
+
+def gyros_markdown(table: pd.DataFrame, sets: Sequence[str]) -> str:
+    """The report's "Gyros" section ("" when no set is compared together with its +gyro twin)."""
+    pairs = gyro_pairs(sets)
+    if not pairs:
+        return ""
+    out = ["## Gyros: accelerometers alone against accelerometers and gyros\n",
+           "Each `+gyro` set is its twin with a MotionPlus on every unit and a 1-s calibration lead-in "
+           "(the same motions after it, the same accelerometer noise seeds), so an estimator that ignores "
+           "gyros differs between the two only by the lead-in. raw / aligned: end-point MAE (m), raw and "
+           "heading-aligned; heading °: mean |heading error|; drift °/min: least-squares growth of "
+           "|heading error| per minute (mean over the scenarios). n/a: the contender cannot run on that set "
+           "(see under the score table). Lowest of each column in bold (drift: nearest 0).\n"]
+    digits = {c: 1 for c, _, _ in GYRO_COLUMNS if "°" in c}
+    for base, twin in pairs:
+        for regime in pair_regimes(table, base, twin):
+            p = gyro_table(table, base, twin, regime)
+            out += [f"### {base} vs {twin} / {regime}\n", _fmt(p, digits).to_markdown() + "\n"]
+            lines = []
+            for col, what in (("raw", "raw end-point MAE"), ("aligned", "aligned end-point MAE")):
+                a, b = _best(p, col), _best(p, f"{col} +gyro")
+                if a and b:
+                    lines.append(f"lowest {what}: `{a[0]}` {a[1]:.3f} m without gyros, `{b[0]}` {b[1]:.3f} m with")
+            a, b = _best(p, "drift °/min", True), _best(p, "drift °/min +gyro", True)
+            if a and b:
+                lines.append(f"heading drift nearest 0: `{a[0]}` {a[1]:+.1f} °/min without gyros, "
+                             f"`{b[0]}` {b[1]:+.1f} °/min with")
+            if lines:
+                text = "; ".join(lines)
+                out.append(text[0].upper() + text[1:] + ".\n")
+    return "\n".join(out)
+
+
+def drift_pivot(table: pd.DataFrame, value: str = "heading_drift_per_min") -> pd.DataFrame:
+    """Contenders down, "set/regime" across: the heading drift (°/min) or another value."""
+    t = table.assign(where=table["set"] + "/" + table["regime"])
+    order = list(dict.fromkeys(t["where"]))
+    p = t.pivot(index="contender", columns="where", values=value)[order]
+    return p.reindex(list(dict.fromkeys(t["contender"])))
+
+
+def drift_markdown(table: pd.DataFrame, traces: Mapping[tuple[str, str], Mapping[str, object]],
+                   labels: Mapping[tuple[str, str], str], drift_set: str, figure: str | None,
+                   names: Sequence[str] | None = None) -> str:
+    """The report's "Heading drift" section: the growth per minute of every contender on every
+    set and regime, and in words for the scenarios of the figure (for ``names``, default all)."""
+    from evo.report.drift import heading_drift
+
+    if "heading_drift_per_min" not in table:
+        return ""
+    out = ["## Heading drift\n",
+           "Growth of |heading error| per minute: the least-squares slope against time, each scenario's "
+           "averaged over the scenarios (°/min; 0: bounded, no growth). The heading is what accelerometers "
+           "cannot observe (docs/model.md); gyros are what can hold it. Every number is also in compare.csv "
+           "(`heading_drift_per_min`, and `heading_late_minus_early`: the mean over the last 10 s minus the "
+           "first 10 s, °). Nearest 0 of each column in bold.\n",
+           _fmt(drift_pivot(table), {c: 1 for c in drift_pivot(table).columns}, drift=True).to_markdown() + "\n"]
+    keys = [k for k in traces if k[0] == drift_set]
+    if keys:
+        where = "the figure's" if figure else "the"
+        out.append(f"On {where} scenario per regime of `{drift_set}` (its first; slope °/min, last 10 s − first 10 s °):\n")
+        for k in keys:
+            parts, span = [], 0.0
+            for name, err in traces[k].items():
+                if names is not None and name not in names:
+                    continue
+                d = heading_drift(err)  # type: ignore[arg-type]
+                span = d.duration_s
+                parts.append(f"`{name}` {d.slope_per_min:+.1f} °/min ({d.late_minus_early:+.1f}°)")
+            if parts:
+                out.append(f"- {k[1]} (`{labels.get(k, '?')}`, {span:.0f} s): " + ", ".join(parts))
+        out.append("")
+    if figure:
+        out.append(f"The figure [{figure}]({figure}) (under Figures) draws |heading error| against time on those "
+                   "scenarios, one line per contender, its least-squares line dotted.\n")
+    return "\n".join(out)
+
+
+def unavailable_markdown(unavailable: Mapping[tuple[str, str, str], str]) -> str:
+    """Under the score table: every reason once, with the contenders and sets it applies to."""
+    if not unavailable:
+        return ""
+    by_reason: dict[str, dict[str, list[str]]] = {}
+    for (s, r, name), why in unavailable.items():
+        by_reason.setdefault(why, {}).setdefault(name, [])
+        where = s if s == "sweep" else f"{s}/{r}"
+        if s != "sweep" or "sweep" not in by_reason[why][name]:
+            by_reason[why][name].append(where)
+    lines = ["n/a — the contender cannot run on that set:\n"]
+    for why, who in by_reason.items():
+        names = "; ".join(f"`{n}` on {', '.join(w)}" for n, w in who.items())
+        lines.append(f"- {names}: {why}")
+    return "\n".join(lines) + "\n"
