@@ -1,6 +1,8 @@
 """``evo evaluate``: every metric of configurations and baselines over named scenario sets
 (SPEC §6). The "mocap" set (real motion-capture clips, :mod:`evo.mocap`) is evaluated
-once, not per regime, and reported per clip and arm as well as pooled."""
+once, not per regime, and reported per clip and arm as well as pooled. Next to the mean
+heading error it prints the heading drift, the growth of |heading error| per minute
+(:mod:`evo.report.drift`, issue 13: what gyros buy)."""
 
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ from evo.fitness.aligned import ALIGNED_QUANTITIES, ALIGNED_UNITS, AlignedSums, 
 from evo.fitness.metrics import QUANTITIES, UNITS, ErrorSums, error_sums
 from evo.fitness.scenario import REGIMES
 from evo.fitness.scenarios import SETS, scenario_set, known_set, split_set
+from evo.report.drift import heading_drift, heading_error
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -66,31 +69,48 @@ ALL_QUANTITIES = (*QUANTITIES, *ALIGNED_QUANTITIES)
 ALL_UNITS = {**UNITS, **ALIGNED_UNITS}
 
 
+def _drift(scenarios, estimates) -> float:
+    """The heading drift (°/min, least-squares slope of |heading error|) averaged over scenarios."""
+    return float(np.mean([heading_drift(heading_error(sc.frames.t, sc.frames.angles, e, sc.geometry)).slope_per_min
+                          for sc, e in zip(scenarios, estimates)]))
+
+
 def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str], count: int,
-                 duration: float, objective: Objective) -> tuple[pd.DataFrame, dict[str, dict[str, FitnessResult]]]:
-    """Score each estimator (a config or a baseline name) on each regime's scenario set."""
-    rows, results = [], {}
+                 duration: float, objective: Objective
+                 ) -> tuple[pd.DataFrame, dict[str, dict[str, FitnessResult]], dict[str, dict[str, float]]]:
+    """Score each estimator (a config or a baseline name) on each regime's scenario set; also
+    the heading drift (°/min) per regime and estimator."""
+    rows, results, drift = [], {}, {}
     for regime in regimes:
         fitness = Fitness(scenario_set(set_name, regime, count=count, duration=duration), objective, aligned=True)
-        results[regime] = {}
+        results[regime], drift[regime] = {}, {}
         for name, est in estimators.items():
-            res = fitness.evaluate(est)
+            # What fitness.evaluate does, keeping the estimates for the drift.
+            estimates = [estimate(est, sc) for sc in fitness.scenarios]
+            res = score_estimates(fitness.scenarios, estimates, objective, fitness.aggregate, aligned=True)
             results[regime][name] = res
+            drift[regime][name] = _drift(fitness.scenarios, estimates)
             for q in ALL_QUANTITIES:
                 rows.append({"set": set_name, "regime": regime, "estimator": name, "quantity": q,
                              "mae": res.breakdown[f"{q}_mae"], "mse": res.breakdown[f"{q}_mse"],
                              "unit": ALL_UNITS[q]})
-    return pd.DataFrame(rows), results
+    return pd.DataFrame(rows), results, drift
 
 
 def evaluate_mocap(estimators: dict[str, object], folder: str | None,
-                   objective: Objective, set_name: str = "mocap") -> tuple[pd.DataFrame, dict[str, FitnessResult], list]:
+                   objective: Objective, set_name: str = "mocap"
+                   ) -> tuple[pd.DataFrame, dict[str, FitnessResult], list, dict[str, dict[str, float]]]:
     """Score each estimator on every clip and arm of the mocap set (or every session of the
-    logs set): one row per clip (and "pooled") per estimator and quantity."""
+    logs set): one row per clip (and "pooled") per estimator and quantity; and the heading
+    drift (°/min) per clip and pooled (the clips' mean) per estimator."""
     scenarios = [spec.simulate() for spec in scenario_set(set_name, folder=folder)]
     rows, results = [], {}
+    drift: dict[str, dict[str, float]] = {}
     for name, est in estimators.items():
         estimates = [estimate(est, sc) for sc in scenarios]
+        for sc, e in zip(scenarios, estimates):
+            drift.setdefault(sc.spec.label, {})[name] = _drift([sc], [e])
+        drift.setdefault("pooled", {})[name] = _drift(scenarios, estimates)
         results[name] = score_estimates(scenarios, estimates, objective, "pooled", aligned=True)
         per = [(sc.spec.label, error_sums(sc.frames.angles, e, sc.geometry),
                 aligned_error_sums(sc.frames.angles, e, sc.geometry)) for sc, e in zip(scenarios, estimates)]
@@ -101,20 +121,22 @@ def evaluate_mocap(estimators: dict[str, object], folder: str | None,
                 src = al if q in ALIGNED_QUANTITIES else sums
                 rows.append({"set": set_name, "regime": label, "estimator": name, "quantity": q,
                              "mae": src.value(q, "mae"), "mse": src.value(q, "mse"), "unit": ALL_UNITS[q]})
-    return pd.DataFrame(rows), results, scenarios
+    return pd.DataFrame(rows), results, scenarios, drift
 
 
-def _print_part(table: pd.DataFrame, key: str, estimators: dict[str, object]) -> None:
+def _print_part(table: pd.DataFrame, key: str, estimators: dict[str, object],
+                drift: dict[str, float] | None = None) -> None:
     part = table[table.regime == key].pivot(index="quantity", columns="estimator", values=["mae", "mse"])
     part = part.reindex(ALL_QUANTITIES).swaplevel(axis=1).sort_index(axis=1, level=0, sort_remaining=False)
     part = part[[(e, s) for e in estimators for s in ("mae", "mse")]]
     part.columns = [f"{e} {s}" for e, s in part.columns]
     print(part.to_string())
-    _print_pairs(table, key, estimators)
+    _print_pairs(table, key, estimators, drift)
 
 
-def _print_pairs(table: pd.DataFrame, key: str, estimators: dict[str, object]) -> None:
-    """Raw and heading-aligned end-point MAE side by side, and the heading error."""
+def _print_pairs(table: pd.DataFrame, key: str, estimators: dict[str, object],
+                 drift: dict[str, float] | None = None) -> None:
+    """Raw and heading-aligned end-point MAE side by side, the heading error and its growth per minute."""
     mae = table[table.regime == key].set_index(["estimator", "quantity"])["mae"]
     pairs = pd.DataFrame({
         "positions_mae raw": [mae[(e, "positions")] for e in estimators],
@@ -122,6 +144,7 @@ def _print_pairs(table: pd.DataFrame, key: str, estimators: dict[str, object]) -
         "tip_mae raw": [mae[(e, "tip")] for e in estimators],
         "tip_mae aligned": [mae[(e, "aligned_tip")] for e in estimators],
         "heading_mae deg": [mae[(e, "heading")] for e in estimators],
+        **({"heading_drift deg/min": [drift[e] for e in estimators]} if drift is not None else {}),
     }, index=pd.Index(list(estimators), name="estimator"))
     print(pairs.to_string())
 
@@ -129,18 +152,18 @@ def _print_pairs(table: pd.DataFrame, key: str, estimators: dict[str, object]) -
 def run_mocap(args: argparse.Namespace, estimators: dict[str, object], objective: Objective, out) -> int:
     set_name = args.scenarios
     folder = args.logs_dir if set_name == "logs" else args.mocap_dir
-    table, results, scenarios = evaluate_mocap(estimators, folder, objective, set_name)
+    table, results, scenarios, drift = evaluate_mocap(estimators, folder, objective, set_name)
     with pd.option_context("display.float_format", "{:.4f}".format, "display.width", 200,
                            "display.max_columns", 100):
         for sc in scenarios:
             label = sc.spec.label
             print(f"\n== {set_name} / {label}: {len(sc)} frames, {sc.frames.t[-1]:.2f} s ==")
-            _print_part(table, label, estimators)
+            _print_part(table, label, estimators, drift[label])
             scores = ", ".join(f"{e} {results[e].scenarios[label]:.4f}" for e in estimators)
             print(f"{objective.name}: {scores}")
         frames = sum(len(sc) for sc in scenarios)
         print(f"\n== {set_name} / pooled: {len(scenarios)} {'sessions' if set_name == 'logs' else 'clip arms'}, {frames} frames ==")
-        _print_part(table, "pooled", estimators)
+        _print_part(table, "pooled", estimators, drift["pooled"])
         print(f"{objective.name}: " + ", ".join(f"{e} {results[e].score:.4f}" for e in estimators))
     if out:
         write_table(table.set_index(["set", "regime", "estimator", "quantity"]), out)
@@ -173,15 +196,15 @@ def run(args: argparse.Namespace) -> int:
         estimators[name] = b
     if not estimators:
         raise ScenarioError("nothing to evaluate: give --config and/or --baseline")
-    if args.scenarios in ("mocap", "logs"):
+    if split_set(args.scenarios)[0] in ("mocap", "logs"):  # mocap+gyro too: its clips, not per regime
         return run_mocap(args, estimators, objective, out)
-    table, results = evaluate_all(estimators, args.scenarios, regimes, args.count, args.duration, objective)
+    table, results, drift = evaluate_all(estimators, args.scenarios, regimes, args.count, args.duration, objective)
     with pd.option_context("display.float_format", "{:.4f}".format, "display.width", 200,
                            "display.max_columns", 100):
         for regime in regimes:
             n = len(scenario_set(args.scenarios, regime, count=args.count, duration=args.duration))
             print(f"\n== {args.scenarios} / {regime}: {n} scenarios of {args.duration:g} s ==")
-            _print_part(table, regime, estimators)
+            _print_part(table, regime, estimators, drift[regime])
             scores = ", ".join(f"{e} {results[regime][e].score:.4f}" for e in estimators)
             print(f"{objective.name}: {scores}")
     if out:
