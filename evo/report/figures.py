@@ -274,5 +274,6 @@ def plot_heading_drift(traces: Mapping[str, Mapping[str, HeadingError]], kinds: 
         ax.grid(alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, title="growth per minute")
     axes[-1, 0].set_xlabel("t (s)")
+    fig.subplots_adjust(top=1 - 0.45 / fig.get_figheight(), hspace=0.35)  # the title just above the first panel
     fig.suptitle(title)
     return save_png(fig, path)

@@ -125,16 +125,20 @@ def drift_markdown(table: pd.DataFrame, traces: Mapping[tuple[str, str], Mapping
     if "heading_drift_per_min" not in table:
         return ""
     out = ["## Heading drift\n",
-           "Growth of |heading error| per minute: the least-squares slope against time, each scenario's "
-           "averaged over the scenarios (°/min; 0: bounded, no growth). The heading is what accelerometers "
+           "Growth of |heading error| per minute (°/min): per scenario the least-squares slope of |heading error| "
+           "against time, then the mean over the set/regime's scenarios; near 0: the heading error stays bounded, "
+           "positive: it grows, negative: it shrinks (from a bad start). The heading is what accelerometers "
            "cannot observe (docs/model.md); gyros are what can hold it. Every number is also in compare.csv "
-           "(`heading_drift_per_min`, and `heading_late_minus_early`: the mean over the last 10 s minus the "
-           "first 10 s, °). Nearest 0 of each column in bold.\n",
+           "(`heading_drift_per_min`; `heading_late_minus_early`: the mean |heading error| over the last 10 s "
+           "minus the first 10 s, °, and `heading_late_minus_early_per_min`). Nearest 0 of each column in bold.\n",
            _fmt(drift_pivot(table), {c: 1 for c in drift_pivot(table).columns}, drift=True).to_markdown() + "\n"]
     keys = [k for k in traces if k[0] == drift_set]
     if keys:
         where = "the figure's" if figure else "the"
-        out.append(f"On {where} scenario per regime of `{drift_set}` (its first; slope °/min, last 10 s − first 10 s °):\n")
+        w = next(iter(traces[keys[0]].values()))
+        window = heading_drift(w).window_s  # type: ignore[arg-type]
+        out.append(f"On {where} scenario per regime of `{drift_set}` (its first): slope °/min, and in brackets the "
+                   f"mean |heading error| over the last {window:g} s minus the first {window:g} s:\n")
         for k in keys:
             parts, span = [], 0.0
             for name, err in traces[k].items():

@@ -28,11 +28,13 @@ def table_markdown(table: pd.DataFrame, digits: int = 4) -> str:
 
 
 def _bold_best(p: pd.DataFrame, digits: int) -> pd.DataFrame:
-    """Numbers as text ("n/a" where a contender could not run), the lowest of each column in bold."""
+    """Numbers as text ("n/a" where a contender could not run), the lowest of each column in
+    bold (of a heading-drift column: the nearest 0, a bounded heading)."""
     out = p.map(lambda v: "n/a" if pd.isna(v) else f"{v:.{digits}f}")
     for col in p.columns:
         if p[col].notna().any():
-            out.loc[p[col].idxmin(), col] = f"**{p[col].min():.{digits}f}**"
+            k = p[col].abs().idxmin() if "drift" in str(col) else p[col].idxmin()
+            out.loc[k, col] = f"**{p.loc[k, col]:.{digits}f}**"
     return out
 
 
