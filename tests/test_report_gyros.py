@@ -272,3 +272,13 @@ def test_evo_evaluate_prints_the_heading_drift(capsys):
         slopes.append(60.0 * np.polyfit(sc.frames.t, a, 1)[0])
     assert "heading_drift deg/min" in out
     assert drift_printed == pytest.approx(np.mean(slopes), abs=1e-4)
+
+
+def test_the_running_mean_of_the_drift_figure():
+    t = np.arange(0.0, 10.0, 0.5)
+    y = np.arange(20.0)
+    m = dr.running_mean(t, y, 1.0)  # 2 frames -> a centred window of 3
+    assert np.allclose(m[1:-1], y[1:-1]) and m[0] == 0.5 and m[-1] == 18.5
+    assert np.array_equal(dr.running_mean(t, np.full(20, 7.0), 3.0), np.full(20, 7.0))
+    short = dr.running_mean(t[:4], y[:4], 100.0)  # a window longer than the stream: the stream's mean
+    assert short.shape == (4,) and np.allclose(short[1:3], [1.0, 2.0])

@@ -100,6 +100,19 @@ def least_squares_slope(t: np.ndarray, y: np.ndarray) -> float:
     return float(dt @ (y - y.mean()) / den) if den > 0 else float("nan")
 
 
+def running_mean(t: np.ndarray, y: np.ndarray, window_s: float) -> np.ndarray:
+    """The centred mean of ``y`` over ``window_s`` seconds around each frame (fewer frames at the
+    ends), for the drift figure's trend lines; frames are taken as evenly spaced."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    if len(t) < 2:
+        return y.copy()
+    dt = (t[-1] - t[0]) / (len(t) - 1)
+    k = max(1, int(round(window_s / dt)) if dt > 0 else 1) | 1  # odd, so the window is centred
+    k = min(k, len(y) - (1 - len(y) % 2))  # no longer than the stream ("same" would return the kernel's length)
+    kernel = np.ones(k)
+    return np.convolve(y, kernel, "same") / np.convolve(np.ones(len(y)), kernel, "same")
+
+
 def heading_drift(err: HeadingError, window_s: float = DRIFT_WINDOW_S) -> HeadingDrift:
     """The growth of |heading error| over a stream (see the module docstring)."""
     if window_s <= 0:

@@ -33,12 +33,14 @@ from evo.atomic import atomic_path  # noqa: E402
 from evo.errors import ConfigError, one_line  # noqa: E402
 from evo.fitness.metrics import UNITS  # noqa: E402
 from evo.report.compare import Errors  # noqa: E402
-from evo.report.drift import HeadingError, heading_drift, least_squares_slope  # noqa: E402
+from evo.report.drift import HeadingError, heading_drift, least_squares_slope, running_mean  # noqa: E402
 from evo.report.hypotheses import ZEROS, best_estimator, crossings  # noqa: E402
 
 HISTORY_COLUMNS: tuple[str, ...] = ("generation", "best", "mean", "best_so_far")
 #: Number of histogram bins over (-π, π].
 ANGLE_BINS = 72
+#: Seconds of the running mean drawn as the heading-drift figure's trend line.
+TREND_S = 5.0
 
 
 def metric_label(metric: str) -> str:
@@ -253,8 +255,9 @@ def drift_names(table: pd.DataFrame, set_name: str) -> list[str]:
 def plot_heading_drift(traces: Mapping[str, Mapping[str, HeadingError]], kinds: Mapping[str, str],
                        title: str, path: Path) -> Path:
     """One panel per regime (``traces``: panel title -> contender -> heading error over time):
-    |heading error| against time, one line per contender, its least-squares line dotted and
-    its growth per minute in the legend."""
+    |heading error| against time per contender — every frame faint, its running mean over
+    :data:`TREND_S` seconds in full colour, its least-squares line dotted, its growth per
+    minute in the legend."""
     panels = list(traces.items())
     fig, axes = plt.subplots(len(panels), 1, figsize=(11, 3.2 * len(panels)), squeeze=False, sharex=False)
     for ax, (where, per) in zip(axes[:, 0], panels):
@@ -263,7 +266,8 @@ def plot_heading_drift(traces: Mapping[str, Mapping[str, HeadingError]], kinds: 
             st = styles[name]
             d = heading_drift(err)
             t, a = err.t, err.absolute
-            ax.plot(t, a, color=st["color"], lw=min(st["lw"], 1.6), ls=st["ls"],
+            ax.plot(t, a, color=st["color"], lw=0.5, alpha=0.25)
+            ax.plot(t, running_mean(t, a, TREND_S), color=st["color"], lw=min(st["lw"], 1.8), ls=st["ls"],
                     label=f"{name}: {d.slope_per_min:+.1f} °/min")
             b = least_squares_slope(t, a)
             ax.plot(t, a.mean() + b * (t - t.mean()), color=st["color"], lw=0.8, ls=":")
@@ -274,6 +278,8 @@ def plot_heading_drift(traces: Mapping[str, Mapping[str, HeadingError]], kinds: 
         ax.grid(alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, title="growth per minute")
     axes[-1, 0].set_xlabel("t (s)")
-    fig.subplots_adjust(top=1 - 0.45 / fig.get_figheight(), hspace=0.35)  # the title just above the first panel
-    fig.suptitle(title)
+    h = fig.get_figheight()
+    fig.subplots_adjust(top=1 - 0.7 / h, hspace=0.4)  # the title just above the first panel's
+    fig.suptitle(f"{title}\nthin: every frame; thick: {TREND_S:g}-s running mean; dotted: least-squares line",
+                 y=1 - 0.08 / h, fontsize=10)
     return save_png(fig, path)
