@@ -253,7 +253,7 @@ def test_evo_compare_with_gyro_sets_writes_the_gyros_section_and_the_drift_figur
     # The drift figure's set is the +gyro one; the report's text gives each drawn line's growth.
     assert "of `heldout+gyro`" in report and "`needs-gyro` " in report.split("## Heading drift")[1]
     printed = capsys.readouterr().out
-    assert "n/a: needs-gyro on heldout/slow" in printed and "heading drift" in printed
+    assert "n/a: needs-gyro on heldout/slow: " in printed and "heading drift" in printed
 
 
 def test_evo_evaluate_prints_the_heading_drift(capsys):

@@ -20,7 +20,7 @@ from evo.report import figures as fig
 from evo.report.compare import CompareSettings, Comparison, compare, raw_aligned_pivot, score_pivot
 from evo.report.contenders import gather
 from evo.report.hypotheses import all_verdicts
-from evo.report.gyros import drift_pivot
+from evo.report.gyros import drift_pivot, unavailable_lines
 from evo.report.markdown import DRIFT_FIGURE, report_markdown, table_markdown, tidy_columns
 
 
@@ -192,9 +192,8 @@ def run(args: argparse.Namespace) -> int:
     print(raw_aligned_pivot(c.table).to_string(float_format="{:.4f}".format))
     print("\nheading drift: growth of |heading error| per minute (deg/min; mean over the scenarios):")
     print(drift_pivot(c.table).to_string(float_format="{:+.1f}".format))
-    for (set_name, regime, name), why in c.unavailable.items():
-        if set_name != "sweep":
-            print(f"n/a: {name} on {set_name}/{regime}: {why}")
+    for line in unavailable_lines(c.unavailable, quote=""):
+        print(f"n/a: {line}")
     for v in all_verdicts(c.table, c.sweep):
         print(f"{v.key}: {v.verdict}")
     print(f"wrote {out / 'report.md'}, compare.csv, compare.md"

@@ -97,10 +97,12 @@ def gyros_markdown(table: pd.DataFrame, sets: Sequence[str]) -> str:
                 a, b = _best(p, col), _best(p, f"{col} +gyro")
                 if a and b:
                     lines.append(f"lowest {what}: `{a[0]}` {a[1]:.3f} m without gyros, `{b[0]}` {b[1]:.3f} m with")
-            a, b = _best(p, "drift °/min", True), _best(p, "drift °/min +gyro", True)
+            a, b = _best(p, "heading °"), _best(p, "heading ° +gyro")
             if a and b:
-                lines.append(f"heading drift nearest 0: `{a[0]}` {a[1]:+.1f} °/min without gyros, "
-                             f"`{b[0]}` {b[1]:+.1f} °/min with")
+                # The drift of the best-held heading: a drift near 0 at a mean near 90° is a lost heading, not a held one.
+                da, db = p.loc[a[0], "drift °/min"], p.loc[b[0], "drift °/min +gyro"]
+                lines.append(f"lowest mean heading error: `{a[0]}` {a[1]:.1f}° (drift {da:+.1f} °/min) without gyros, "
+                             f"`{b[0]}` {b[1]:.1f}° ({db:+.1f} °/min) with")
             if lines:
                 text = "; ".join(lines)
                 out.append(text[0].upper() + text[1:] + ".\n")
@@ -127,7 +129,8 @@ def drift_markdown(table: pd.DataFrame, traces: Mapping[tuple[str, str], Mapping
     out = ["## Heading drift\n",
            "Growth of |heading error| per minute (°/min): per scenario the least-squares slope of |heading error| "
            "against time, then the mean over the set/regime's scenarios; near 0: the heading error stays bounded, "
-           "positive: it grows, negative: it shrinks (from a bad start). The heading is what accelerometers "
+           "positive: it grows, negative: it shrinks (from a bad start). A lost heading (mean |heading error| near "
+           "90°, the `heading_mae` column) does not grow either: near 0 means held only with a small mean. The heading is what accelerometers "
            "cannot observe (docs/model.md); gyros are what can hold it. Every number is also in compare.csv "
            "(`heading_drift_per_min`; `heading_late_minus_early`: the mean |heading error| over the last 10 s "
            "minus the first 10 s, °, and `heading_late_minus_early_per_min`). Nearest 0 of each column in bold.\n",
@@ -156,18 +159,22 @@ def drift_markdown(table: pd.DataFrame, traces: Mapping[tuple[str, str], Mapping
     return "\n".join(out)
 
 
+def unavailable_lines(unavailable: Mapping[tuple[str, str, str], str], quote: str = "`") -> list[str]:
+    """One line per reason: "`name` on set/regime, ...; `other` on ...: reason" (the sweep's
+    movement times count once, as "sweep")."""
+    by_reason: dict[str, dict[str, list[str]]] = {}
+    for (s, r, name), why in unavailable.items():
+        where = by_reason.setdefault(why, {}).setdefault(name, [])
+        w = s if s == "sweep" else f"{s}/{r}"
+        if w not in where:
+            where.append(w)
+    return ["; ".join(f"{quote}{n}{quote} on {', '.join(w)}" for n, w in who.items()) + f": {why}"
+            for why, who in by_reason.items()]
+
+
 def unavailable_markdown(unavailable: Mapping[tuple[str, str, str], str]) -> str:
     """Under the score table: every reason once, with the contenders and sets it applies to."""
     if not unavailable:
         return ""
-    by_reason: dict[str, dict[str, list[str]]] = {}
-    for (s, r, name), why in unavailable.items():
-        by_reason.setdefault(why, {}).setdefault(name, [])
-        where = s if s == "sweep" else f"{s}/{r}"
-        if s != "sweep" or "sweep" not in by_reason[why][name]:
-            by_reason[why][name].append(where)
-    lines = ["n/a — the contender cannot run on that set:\n"]
-    for why, who in by_reason.items():
-        names = "; ".join(f"`{n}` on {', '.join(w)}" for n, w in who.items())
-        lines.append(f"- {names}: {why}")
+    lines = ["n/a — the contender cannot run on that set:\n"] + [f"- {x}" for x in unavailable_lines(unavailable)]
     return "\n".join(lines) + "\n"
