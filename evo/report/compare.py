@@ -13,6 +13,10 @@ the objective's score, every metric of :attr:`evo.fitness.fitness.FitnessResult.
 the heading drift (:mod:`evo.report.drift`, issue 13). A contender that cannot run on a set (a
 config with a gyro term on a set without gyros refuses it with a ValueError naming the gyro)
 gets a row of NaN with the reason in ``note``, and the comparison goes on.
+
+Over 300 lines because the settings, the worker's task and the table it fills change together
+(a new column is a field of the task and of the row); the maths lives in evo.fitness and
+:mod:`evo.report.drift`.
 """
 
 from __future__ import annotations
