@@ -13,7 +13,7 @@ import pandas as pd
 from evo.atomic import atomic_write_text
 from evo.cli.common import add_geometry_args, check_output
 from evo.cli.livecommon import load, read_session_said, session_geometry
-from evo.estimator.registry import make_estimator
+from evo.estimator.registry import estimate_frames
 from evo.fitness.frames import write_frames
 from evo.fitness.metrics import error_sums
 from evo.live.align import align, reading_residual
@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         frames, gaps = session_frames(session, args.tick)
         for g in gaps:
             print(f"gap: {g}")
-        est = make_estimator(config, geometry).run(frames.t, frames.observed)
+        est = estimate_frames(config, frames, geometry)
         print(f"no truth: reading residual over {len(frames)} frames ({frames.t[-1] - frames.t[0]:.2f} s)")
         _print_residual(reading_residual(frames, est, geometry))
         return 0
@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"gap: {g}")
     geometry = replace(truth.nominal, side=session.side)  # the truth's arm (a clip's own bone lengths)
     f = result.frames
-    est = make_estimator(config, geometry).run(f.t, f.observed)
+    est = estimate_frames(config, f, geometry)
     sums = error_sums(f.angles, est, geometry)
     with pd.option_context("display.float_format", "{:.4f}".format):
         print(sums.table().to_string())

@@ -34,7 +34,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "are dropped when drawing is slow, estimates never.",
         epilog="Examples: evo live --config runs/all/best_export.toml --side right\n"
                "          evo live --config runs/all/best_export.toml --virtual sim:slow --duration 10\n"
-               "          evo live --config runs/all/best_export.toml --virtual cmu_02_09_swordplay --view",
+               "          evo live --config runs/all/best_export.toml --virtual cmu_02_09_swordplay --view\n"
+               "          evo live --config runs/all/best_export.toml --virtual sim:slow --gyro --duration 10\n"
+               "With a Wii MotionPlus on a unit, its rates go to the estimator too; hold the calibration pose\n"
+               "(arm hanging, remote pointing forward) for the first second.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--config", required=True, metavar="TOML", help="estimator configuration (e.g. from evo export)")
@@ -79,18 +82,22 @@ def run(args: argparse.Namespace, display: Display | None = None) -> int:
     mounts = parse_mounts(args.mounts)
     conn = connect(args.roles.split(","), (args.side or "left"), mounts, virtual=args.virtual, faults=args.faults,
                    sim_clock=args.sim_clock, seed=args.virtual_seed,
-                   duration=args.duration)
+                   duration=args.duration, gyro=args.gyro)
     print(line)
+    instruction = conn.calibration_instruction()
+    if instruction:
+        print(instruction, flush=True)
     geometry = session_geometry(args, (args.side or "left"))
     warm = make_estimator(config, geometry)  # load the compiled kernel before the first tick, not during it
     warm.step(0.0, np.array([[0.0, 0.0, 9.81]] * 3))
     live = LiveEstimator(make_estimator(config, geometry), {u.role: u.calibration for u in conn.units}, (args.side or "left"),
-                         mounts, tick=args.tick)
+                         mounts, tick=args.tick,
+                         mp_calibrations={u.role: u.mp_calibration if u.mp_active else None for u in conn.units})
     writer = SessionWriter(Path(args.output), session_meta(conn, (args.side or "left"), mounts), conn.clock.now) \
         if args.output else NullWriter()
     duration = args.duration
     if duration is None and conn.spec is not None:
-        duration = float(conn.spec.duration)
+        duration = conn.duration()
     last_print = [-math.inf]
     origin = conn.clock.now()
     view = None

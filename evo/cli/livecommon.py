@@ -19,9 +19,14 @@ def add_device_args(p: argparse.ArgumentParser, virtual_help: str) -> None:
                         "see docs/live.md)")
     g.add_argument("--virtual", default=None, metavar="SCENARIO",
                    help=virtual_help + " (sim: scenarios last --duration seconds, default 30)")
-    g.add_argument("--faults", default="none", choices=("none", "acceptance"),
+    g.add_argument("--faults", default="none", choices=("none", "acceptance", "mp-silent", "mp-unplug"),
                    help="virtual units only: 'acceptance' gives them different clock offsets, 200 ppm drift on "
-                        "the forearm, 2%% dropped reports, a status report and an unplug (default: none)")
+                        "the forearm, 2%% dropped reports, a status report and an unplug; with --gyro, "
+                        "'mp-silent': every unit claims a MotionPlus and sends no gyro data, 'mp-unplug': the "
+                        "hand unit's MotionPlus is pulled out at 3 s and back at 4 s (default: none)")
+    g.add_argument("--gyro", action="store_true",
+                   help="virtual units only: give each a MotionPlus (the scenario gets gyros and the 1 s "
+                        "calibration lead-in of the +gyro sets; real units' MotionPlus is detected by itself)")
     g.add_argument("--sim-clock", action="store_true",
                    help="virtual units only: run on a simulated clock (as fast as the machine goes)")
     g.add_argument("--virtual-seed", type=int, default=0, help="seed of the virtual units (default: 0)")

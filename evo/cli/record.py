@@ -21,7 +21,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "events.csv; flushed every 0.05 s, so a kill loses at most that). Stops after --duration or "
                     "on Ctrl-C. The format is documented in docs/live.md.",
         epilog="Examples: evo record -o take1 --roles upper,fore,hand --side right --duration 60\n"
-               "          evo record -o demo --virtual cmu_02_09_swordplay --faults acceptance --sim-clock",
+               "          evo record -o demo --virtual cmu_02_09_swordplay --faults acceptance --sim-clock\n"
+               "          evo record -o gyro --virtual sim:slow --gyro --sim-clock --duration 10\n"
+               "A unit with a Wii MotionPlus is detected and activated; its gyro counts are stored next to the\n"
+               "accelerometer's (format 2) and you are asked to hold the calibration pose for the first second.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("-o", "--output", required=True, metavar="SESSION", help="the session folder to write")
@@ -41,15 +44,22 @@ def run(args: argparse.Namespace) -> int:
     mounts = parse_mounts(args.mounts)
     conn = connect(args.roles.split(","), (args.side or "left"), mounts, virtual=args.virtual, faults=args.faults,
                    sim_clock=args.sim_clock, seed=args.virtual_seed,
-                   duration=args.duration)
+                   duration=args.duration, gyro=args.gyro)
     duration = args.duration
     if duration is None and conn.spec is not None:
         offsets = max(u.device.settings.clock_offset for u in conn.units)
-        duration = float(conn.spec.duration) + offsets + 2.0
+        duration = conn.duration() + offsets + 2.0
     writer = SessionWriter(out, session_meta(conn, (args.side or "left"), mounts), conn.clock.now, append=args.append)
     for u in conn.units:
         print(f"{u.role}: {u.path.decode(errors='replace')} serial {u.serial or '?'}, calibration "
               f"zero {u.calibration.zero} 1 g {u.calibration.one_g} (block {u.calibration_source:#06x})")
+    for u in conn.units:
+        if u.mp_present:
+            print(f"{u.role}: MotionPlus {'active' if u.mp_active else 'NOT active'}, calibration "
+                  f"{u.mp_calibration_source}")
+    instruction = conn.calibration_instruction()
+    if instruction:
+        print(instruction, flush=True)
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     state = record(conn, writer, duration=duration, progress=progress)
     total = sum(s.samples for s in state.values())

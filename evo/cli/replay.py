@@ -7,7 +7,7 @@ import time
 
 from evo.cli.common import add_geometry_args, check_output, write_angles
 from evo.cli.livecommon import load, session_stream
-from evo.estimator.registry import make_estimator
+from evo.estimator.registry import estimate_frames
 from evo.live.frames import DEFAULT_TICK
 
 
@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     print(line)
     session, frames, _, geometry = session_stream(args.session, args.tick, args)
     start = time.perf_counter()
-    est = make_estimator(config, geometry).run(frames.t, frames.observed)
+    est = estimate_frames(config, frames, geometry)  # with the M+ rates when the session has them
     took = time.perf_counter() - start
     df = write_angles(frames.t, est, out)
     span = frames.t[-1] - frames.t[0]

@@ -12,6 +12,19 @@ Opening a unit (:meth:`Wiimote.open`): open by path, light the role's LED, read 
 calibration (0x0016, falling back to the copy at 0x0020), then switch on continuous
 reporting ``[0x12, 0x04, 0x31]``. An unsolicited status report 0x20 stops the stream
 until the reporting mode is sent again, so :meth:`Wiimote.poll` re-sends it at once.
+
+**MotionPlus** (issue 13; bytes and sources in :mod:`evo.live.motionplus`). Before
+switching the reporting mode on, :meth:`Wiimote.open` reads 6 bytes at 0xA600FA: the
+inactive M+'s identifier ``00 00 A6 20 00 05`` means one is plugged in; the driver then
+reads its 32-byte calibration at 0xA60020 (a block that cannot be one: the nominal
+calibration, said in :attr:`Wiimote.mp_calibration_source`), writes 0x55 to 0xA600F0 and
+0x04 to 0xA600FE, confirms the active identifier ``00 00 A4 20 04 05`` at 0xA400FA, and
+reports in mode 0x35 (accelerometer + 16 extension bytes); no M+: mode 0x31, as before.
+A status report re-sends the mode (the activation itself sends one); one whose extension
+bit is clear while the M+ was active means it was pulled out: the unit goes on in 0x31
+(the accelerometer keeps recording) and :attr:`Wiimote.notes` says so; one with the bit
+set again re-activates it. Data reports that arrive while the driver waits for a reply are
+kept and returned by the next :meth:`Wiimote.poll`, so activating loses no sample.
 """
 
 from __future__ import annotations
@@ -20,6 +33,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
+from evo.live import motionplus as mp
 from evo.live import protocol as p
 from evo.live.axes import ROLES
 from evo.live.errors import DeviceError
@@ -60,10 +74,14 @@ def require_wiimotes(count: int, hid_module: Any = None) -> list[DeviceInfo]:
 
 @dataclass
 class Sample:
-    """One accelerometer report: receive time (host clock, s) and 10-bit counts X, Y, Z."""
+    """One data report: receive time (host clock, s), 10-bit accelerometer counts X, Y, Z
+    and, from an active M+, its 14-bit counts and slow flags in device order (pitch, roll,
+    yaw; None in a report without M+ data)."""
 
     t: float
     counts: tuple[int, int, int]
+    gyro: tuple[int, int, int] | None = None
+    gyro_slow: tuple[bool, bool, bool] | None = None
 
 
 @dataclass
@@ -90,6 +108,15 @@ class Wiimote:
     status_reports: int = 0
     rearms: int = 0
     last_kind: str = "none"
+    motionplus: bool = True
+    mp_present: bool = False
+    mp_active: bool = False
+    mp_calibration: mp.MotionPlusCalibration | None = None
+    mp_calibration_source: str = ""
+    mp_blocks: dict[int, bytes] = field(default_factory=dict)
+    mp_samples: int = 0
+    notes: list[tuple[str, str]] = field(default_factory=list)
+    pending: list[Sample] = field(default_factory=list)
 
     @property
     def name(self) -> str:
@@ -123,8 +150,90 @@ class Wiimote:
             self.serial = ""
         self._write(p.led_report(ROLES.index(self.role)))
         self.calibration = self.read_calibration()
-        self._write(p.SET_REPORTING_31)
+        if self.motionplus:
+            self.detect_motionplus()
+        self._write(self.reporting_mode())
         self.device.set_nonblocking(1)  # poll(0) must never block the recorder's loop
+
+    def reporting_mode(self) -> bytes:
+        """0x35 with an active M+, else 0x31."""
+        return mp.SET_REPORTING_35 if self.mp_active else p.SET_REPORTING_31
+
+    def _await(self, want: Callable[[list[int]], bool], what: str) -> list[int]:
+        """The first report ``want`` accepts within the timeout; data reports meanwhile are kept."""
+        deadline = self.clock() + self.timeout
+        while self.clock() < deadline:
+            r = self._read(20)
+            if not r:
+                continue
+            if want(r):
+                return r
+            s = self._decode_data(r)
+            if s is not None:
+                self.pending.append(s)
+        raise DeviceError(f"{self.name}: no answer to {what} within {self.timeout:g} s; the device stopped answering")
+
+    def read_register(self, address: int, size: int) -> p.ReadReply:
+        """Read up to 16 bytes of the control registers (0x17, space 0x04): the 0x21 reply."""
+        self._write(mp.read_register_report(address, size))
+        r = self._await(lambda r: r[0] == p.REPORT_READ_DATA and p.decode_read_reply(r).address == address & 0xFFFF,
+                        f"the register read at {address:#08x}")
+        return p.decode_read_reply(r)
+
+    def write_register(self, address: int, value: int) -> None:
+        """Write one byte to a control register (0x16) and wait for its acknowledgement 0x22."""
+        self._write(mp.write_register_report(address, bytes([value])))
+        r = self._await(lambda r: r[0] == mp.REPORT_ACK and len(r) >= 5 and r[3] == mp.REPORT_WRITE,
+                        f"the register write at {address:#08x}")
+        if r[4]:
+            raise DeviceError(f"{self.name}: register write {value:#04x} at {address:#08x} failed (error {r[4]})")
+
+    def detect_motionplus(self) -> bool:
+        """Detect an inactive M+ by its identifier, read its calibration, activate it."""
+        reply = self.read_register(mp.ID_ADDRESS, 6)
+        if reply.error or bytes(reply.data[:6]) != mp.ID_INACTIVE:
+            if self.mp_present:  # re-opened while still active (the remote kept power)
+                active = self.read_register(mp.EXT_ID_ADDRESS, 6)
+                self.mp_active = not active.error and bytes(active.data[:6]) == mp.ID_ACTIVE
+            return self.mp_active
+        self.mp_present = True
+        blocks = []
+        for a in (mp.CALIBRATION_ADDRESS, mp.CALIBRATION_ADDRESS + 16):
+            r = self.read_register(a, 16)
+            blocks.append(bytes(r.data) if not r.error else b"")
+            self.mp_blocks[a] = blocks[-1]
+        try:
+            self.mp_calibration = mp.parse_calibration(b"".join(blocks))
+            self.mp_calibration_source = f"{mp.CALIBRATION_ADDRESS:#08x}"
+        except ValueError as exc:
+            self.mp_calibration = mp.NOMINAL_CALIBRATION
+            self.mp_calibration_source = f"nominal (the block at {mp.CALIBRATION_ADDRESS:#08x} is unusable: {exc})"
+            self.notes.append(("mp_calibration", self.mp_calibration_source))
+        return self.activate_motionplus()
+
+    def activate_motionplus(self) -> bool:
+        """0x55 → 0xA600F0, 0x04 → 0xA600FE, then the active identifier at 0xA400FA."""
+        self.write_register(mp.INIT_ADDRESS, mp.INIT_VALUE)
+        self.write_register(mp.MODE_ADDRESS, mp.MODE_VALUE)
+        reply = self.read_register(mp.EXT_ID_ADDRESS, 6)
+        self.mp_active = not reply.error and bytes(reply.data[:6]) == mp.ID_ACTIVE
+        if not self.mp_active:
+            self.notes.append(("mp_inactive", f"the MotionPlus did not activate (identifier at "
+                                              f"{mp.EXT_ID_ADDRESS:#08x}: {bytes(reply.data[:6]).hex()})"))
+        return self.mp_active
+
+    def _decode_data(self, r: list[int]) -> Sample | None:
+        now = self.clock()
+        if r[0] == p.REPORT_ACCEL and len(r) >= 6:
+            return Sample(now, p.decode_accel(r))
+        if r[0] == mp.REPORT_ACCEL_EXT and len(r) >= 22:
+            accel, ext = mp.decode_report(r)
+            block = mp.decode_block(ext) if self.mp_active else None
+            if block is None:  # pass-through, mute or no M+: the accelerometer alone
+                return Sample(now, p.decode_accel(accel))
+            self.mp_samples += 1
+            return Sample(now, p.decode_accel(accel), block.counts, block.slow)
+        return None
 
     def _read_block(self, address: int) -> bytes:
         self._write(p.read_memory_report(address, p.CALIBRATION_SIZE))
@@ -163,23 +272,40 @@ class Wiimote:
         A status report 0x20 re-arms the reporting mode (the unit stops streaming until it
         is re-sent). A read error raises :class:`DeviceError` naming the unit.
         """
+        if self.pending:
+            self.last_kind = "accel"
+            return self.pending.pop(0)
         r = self._read(timeout_ms)
         self.last_kind = "none" if not r else "other"
         if not r:
             return None
-        now = self.clock()
-        if r[0] == p.REPORT_ACCEL and len(r) >= 6:
+        s = self._decode_data(r)
+        if s is not None:
             self.last_kind = "accel"
-            return Sample(now, p.decode_accel(r))
+            return s
         if r[0] == p.REPORT_STATUS:
             self.last_kind = "status"
             self.status_reports += 1
+            self.on_status(p.status_extension(r) if len(r) >= 4 else False)
             self.rearm()
         return None
 
+    def on_status(self, extension: bool) -> None:
+        """An M+ pulled out (extension bit clear) or plugged back (set while inactive)."""
+        if not self.mp_present:
+            return
+        if self.mp_active and not extension:
+            self.mp_active = False
+            self.notes.append(("mp_unplug", "status report with the extension bit clear: the MotionPlus is "
+                                            "out; recording the accelerometer alone (0x31)"))
+        elif extension and not self.mp_active:
+            reply = self.read_register(mp.ID_ADDRESS, 6)
+            if not reply.error and bytes(reply.data[:6]) == mp.ID_INACTIVE and self.activate_motionplus():
+                self.notes.append(("mp_replug", "the MotionPlus is back: re-activated, reporting 0x35"))
+
     def rearm(self) -> None:
         """Send the reporting mode again (after a status report, or a silence)."""
-        self._write(p.SET_REPORTING_31)
+        self._write(self.reporting_mode())
         self.rearms += 1
 
     def close(self) -> None:

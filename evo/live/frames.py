@@ -11,6 +11,15 @@ its times (its last sample is held in the frames meanwhile, and the report says 
 
 Counts become m/s² through each unit's own calibration, (c − zero)/(one_g − zero) · g, and
 then the axis map of its role and mount (:mod:`evo.live.axes`).
+
+**MotionPlus** (issue 13). A unit's M+ samples (the lines with gyro counts) become rad/s
+through its M+ calibration and the same axis map (:func:`evo.live.axes.gyro_to_model`); its
+counts go to model axes (a reversed axis: 16384 − c). At each tick a frame takes each
+unit's latest M+ sample at or before the tick; where there is none within two ticks (the M+
+unplugged, mute, or not there while another unit has one) the unit's gyro row is NaN, its
+counts 0 (never a count of the model's 1..16383) and its flags False, and the silence is a
+gap named "ROLE M+". Frames carry ``gyro``, ``gyro_counts`` and ``gyro_slow`` only when
+some unit has M+ samples: a session without gyros gives exactly the frames it gave before.
 """
 
 from __future__ import annotations
@@ -21,7 +30,8 @@ import numpy as np
 
 from evo.arm.sensor import G
 from evo.fitness.frames import Frames
-from evo.live.axes import ROLES, to_model
+from evo.live.axes import ROLES, gyro_counts_to_model, gyro_to_model, to_model
+from evo.live.motionplus import NOMINAL_CALIBRATION, rates
 from evo.live.errors import SessionError
 from evo.live.session import DeviceLog, Session
 
@@ -45,6 +55,52 @@ def device_readings(log: DeviceLog, side: str) -> np.ndarray:
     return to_model(log.calibration.to_g(log.counts) * G, side, log.mount)
 
 
+@dataclass(frozen=True, eq=False)
+class GyroTrack:
+    """One unit's M+ samples in model axes: times (M,), rad/s (M, 3), counts (M, 3), flags."""
+
+    t: np.ndarray
+    rates: np.ndarray
+    counts: np.ndarray
+    slow: np.ndarray
+
+
+def device_gyro(log: DeviceLog, side: str) -> GyroTrack | None:
+    """A unit's M+ samples in the model's sensor frame, or None without any."""
+    if log.gyro is None:
+        return None
+    have = log.gyro[:, 0] >= 0
+    if not have.any():
+        return None
+    c, slow = log.gyro[have], log.gyro_slow[have]
+    w = rates(c, slow, log.mp_calibration or NOMINAL_CALIBRATION)
+    return GyroTrack(log.t[have], gyro_to_model(w, side, log.mount), gyro_counts_to_model(c, side, log.mount), slow)
+
+
+def gyro_at(tracks: list[GyroTrack | None], ticks: np.ndarray, limit: float) -> tuple[np.ndarray, ...]:
+    """Rates (N, 3, 3; NaN where a unit has no M+ sample within ``limit`` before a tick),
+    model counts (uint16, 0 there) and slow flags (False there) at ``ticks``."""
+    n = len(ticks)
+    w, c, s = np.full((n, 3, 3), np.nan), np.zeros((n, 3, 3), dtype=np.uint16), np.zeros((n, 3, 3), dtype=bool)
+    for k, tr in enumerate(tracks):
+        if tr is None:
+            continue
+        i = np.searchsorted(tr.t, ticks, side="right") - 1
+        ok = i >= 0
+        ok[ok] = ticks[ok] - tr.t[i[ok]] <= limit
+        w[ok, k], c[ok, k], s[ok, k] = tr.rates[i[ok]], tr.counts[i[ok]], tr.slow[i[ok]]
+    return w, c, s
+
+
+def gyro_gaps(role: str, tr: GyroTrack | None, limit: float, lo: float, hi: float) -> list[Gap]:
+    """The silences of a unit's M+ inside (lo, hi), including before its first and after its
+    last sample."""
+    if tr is None:
+        return []
+    t = np.concatenate([[lo], tr.t, [hi]])
+    return [Gap(f"{role} M+", g.start, g.end) for g in find_gaps(role, t, limit, lo, hi)]
+
+
 def find_gaps(role: str, t: np.ndarray, limit: float, lo: float, hi: float) -> list[Gap]:
     steps = np.diff(t)
     idx = np.flatnonzero(steps > limit)
@@ -52,8 +108,10 @@ def find_gaps(role: str, t: np.ndarray, limit: float, lo: float, hi: float) -> l
 
 
 def tick_frames(times: list[np.ndarray], readings: list[np.ndarray], tick: float = DEFAULT_TICK,
-                span: tuple[float, float] | None = None) -> tuple[Frames, tuple[float, float]]:
-    """Frames at ticks over the span every unit covers (optionally inside ``span``)."""
+                span: tuple[float, float] | None = None,
+                gyros: list[GyroTrack | None] | None = None) -> tuple[Frames, tuple[float, float]]:
+    """Frames at ticks over the span every unit covers (optionally inside ``span``), with
+    the M+ blocks when any of ``gyros`` (per unit, in the units' times) has samples."""
     lo = max(float(t[0]) for t in times)
     hi = min(float(t[-1]) for t in times)
     if span is not None:
@@ -69,7 +127,10 @@ def tick_frames(times: list[np.ndarray], readings: list[np.ndarray], tick: float
         keep &= ft >= span[0]  # inside the span (the truth's): a frame's samples precede its tick
     # a frame's time must exceed every earlier one: the mean never decreases, so diff > 0 suffices
     observed = np.stack([r[i] for r, i in zip(readings, idx)], axis=1)[keep]
-    return Frames(t=ft[keep], observed=observed), (lo, hi)
+    if not gyros or all(g is None for g in gyros):
+        return Frames(t=ft[keep], observed=observed), (lo, hi)
+    w, c, s = gyro_at(gyros, ticks, 2 * tick)
+    return Frames(t=ft[keep], observed=observed, gyro=w[keep], gyro_counts=c[keep], gyro_slow=s[keep]), (lo, hi)
 
 
 def session_frames(session: Session, tick: float = DEFAULT_TICK,
@@ -88,15 +149,19 @@ def session_frames(session: Session, tick: float = DEFAULT_TICK,
         raise SessionError(f"{session.folder}: frames need units upper, fore and hand; missing {', '.join(missing)}")
     if not (np.isfinite(tick) and 0.001 <= tick <= 1.0):
         raise SessionError(f"tick must be between 0.001 and 1 s, got {tick}")
-    times, readings = [], []
+    times, readings, gyros = [], [], []
     for r in ROLES:
         log = session.devices[r]
         a, b = (time_maps or {}).get(r, (0.0, 1.0))
         times.append(a + b * log.t)
         readings.append(device_readings(log, session.side))
+        g = device_gyro(log, session.side)
+        gyros.append(None if g is None else GyroTrack(a + b * g.t, g.rates, g.counts, g.slow))
     try:
-        frames, (lo, hi) = tick_frames(times, readings, tick, span)
+        frames, (lo, hi) = tick_frames(times, readings, tick, span, gyros)
     except SessionError as exc:
         raise SessionError(f"{session.folder}: {exc}") from None
     gaps = [g for r, t in zip(ROLES, times) for g in find_gaps(r, t, 2 * tick, lo, hi)]
+    if any(g is not None for g in gyros):  # a unit without M+ while others have one: its rows are NaN too
+        gaps += [g for r, tr in zip(ROLES, gyros) for g in gyro_gaps(r, tr, 2 * tick, lo, hi)]
     return frames, sorted(gaps, key=lambda g: g.start)

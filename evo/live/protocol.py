@@ -105,9 +105,18 @@ def encode_accel(x: int, y: int, z: int, buttons: int = 0) -> bytes:
     return bytes([REPORT_ACCEL, b0, b1, x >> 2, y >> 2, z >> 2])
 
 
-def status_report(battery: int = 0xC0, leds: int = 0x10) -> bytes:
-    """A status report 0x20 (no extension, no speaker, no IR)."""
-    return bytes([REPORT_STATUS, 0, 0, leds & 0xF0, 0, 0, battery & 0xFF])
+def status_report(battery: int = 0xC0, leds: int = 0x10, extension: bool = False) -> bytes:
+    """A status report 0x20 (no speaker, no IR; flag bit 1 when an extension is connected)."""
+    return bytes([REPORT_STATUS, 0, 0, (leds & 0xF0) | (0x02 if extension else 0), 0, 0, battery & 0xFF])
+
+
+def status_extension(report: bytes | list[int]) -> bool:
+    """Whether a status report says an extension is connected (wiibrew "Status Reporting":
+    byte 3 ``LF``, bit 1; hid-wiimote ``handler_status``: ``payload[2] & 0x02``)."""
+    r = report
+    if len(r) < 4 or r[0] != REPORT_STATUS:
+        raise ValueError("not a 0x20 report")
+    return bool(r[3] & 0x02)
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,12 @@ receive time to a :class:`~evo.live.session.SessionWriter`, logs status reports,
 unplugs and re-opens as events, and survives an unplug by re-opening the unit every
 ``reopen_every`` seconds. A unit that is silent for ``silence`` seconds gets its reporting
 mode re-sent once (a lost status report leaves it mute) and the silence is logged.
+
+With a MotionPlus (issue 13) each sample's gyro counts and slow flags go on its line (or
+six empty fields in a report without M+ data); the driver's M+ notes (pulled out, back,
+a calibration it could not use) become events, and a unit whose M+ is active but has sent
+no gyro sample for ``silence`` seconds gets one ``mp_silent`` event: its accelerometer
+keeps recording either way, and the frames mark the gap.
 """
 
 from __future__ import annotations
@@ -18,13 +24,30 @@ from evo import __version__
 from evo.live.axes import ROLES
 from evo.live.driver import Wiimote, check_roles, require_wiimotes
 from evo.live.errors import DeviceError, LiveError
-from evo.live.session import FORMAT, SessionWriter
+from evo.live.motionplus import calibration_to_dict
+from evo.live.session import FORMAT, FORMAT_GYRO, SessionWriter
 from evo.live.virtual import RealClock, SimClock, VirtualHid, VirtualSettings, acceptance_settings, virtual_units
 
 
-def parse_virtual(text: str, side: str, duration: float | None = None):
+#: The calibration pose the live commands ask for when a unit has a MotionPlus (issue 13;
+#: evo.arm.geometry.CALIBRATION_POSE, which the "+gyro" scenarios hold for their first second).
+CALIBRATION_INSTRUCTION = ("MotionPlus on {units}: hold the calibration pose for the first second: the arm "
+                           "hanging at rest by your side, the hand's remote pointing forward; then move")
+
+
+def parse_virtual(text: str, side: str, duration: float | None = None, gyro: bool = False):
     """``--virtual`` value: a shipped clip name or .bvh path (MocapSpec of that arm), or
-    ``sim:REGIME[:SEED]`` (a simulated ScenarioSpec, ``duration`` seconds, default 30)."""
+    ``sim:REGIME[:SEED]`` (a simulated ScenarioSpec, ``duration`` seconds, default 30).
+    ``gyro``: the spec gets a MotionPlus on each unit (the training set's gyro noise) and the
+    1 s calibration lead-in of the "+gyro" sets, so the virtual units have an M+."""
+    spec = _virtual_spec(text, side, duration)
+    if gyro:
+        from evo.fitness.scenarios import TRAIN_GYRO, with_gyro
+        spec = with_gyro(spec, TRAIN_GYRO)
+    return spec
+
+
+def _virtual_spec(text: str, side: str, duration: float | None):
     from evo.fitness.scenario import NoiseSpec, ScenarioSpec
     from evo.mocap.scenario import MocapSpec
 
@@ -54,15 +77,51 @@ class Connection:
     def now(self) -> float:
         return self.clock.now()
 
+    @property
+    def motionplus_roles(self) -> list[str]:
+        return [u.role for u in self.units if u.mp_present]
+
+    def calibration_instruction(self) -> str | None:
+        """What to ask of the user when a unit has an M+ (None: no M+)."""
+        roles = self.motionplus_roles
+        return CALIBRATION_INSTRUCTION.format(units=", ".join(roles)) if roles else None
+
+    def duration(self) -> float | None:
+        """A virtual scenario's length, its calibration lead-in included (None: real units)."""
+        if self.spec is None:
+            return None
+        return float(self.units[0].device.truth.duration)
+
+
+#: ``--faults`` values: the acceptance test's imperfections, and the MotionPlus's bad cases.
+FAULTS = ("none", "acceptance", "mp-silent", "mp-unplug")
+
+
+def fault_settings(faults: str, seed: int) -> list[VirtualSettings]:
+    """Each unit's settings for ``--faults``: ``mp-silent``: every unit claims an M+ and sends no
+    M+ data; ``mp-unplug``: the hand unit's M+ is pulled out at 3 s and plugged back at 4 s."""
+    if faults == "acceptance":
+        return acceptance_settings(seed)
+    if faults == "none":
+        return [VirtualSettings(seed=seed + i) for i in range(3)]
+    if faults == "mp-silent":
+        return [VirtualSettings(seed=seed + i, mp_silent=True) for i in range(3)]
+    if faults == "mp-unplug":
+        return [VirtualSettings(seed=seed), VirtualSettings(seed=seed + 1),
+                VirtualSettings(seed=seed + 2, mp_unplug_at=3.0, mp_replug_after=1.0)]
+    raise LiveError(f"--faults must be one of {', '.join(FAULTS)}, got {faults!r}")
+
 
 def connect(roles: Sequence[str], side: str, mounts: dict[str, str], virtual: str | None = None,
             faults: str = "none", sim_clock: bool = False, seed: int = 0, hid_module=None,
-            duration: float | None = None) -> Connection:
+            duration: float | None = None, gyro: bool = False) -> Connection:
     """Open one unit per role: real WiiMotes found over hidapi, or virtual ones playing ``virtual``."""
     roles = check_roles(roles)
     if virtual is None:
         if sim_clock:
             raise LiveError("--sim-clock needs --virtual")
+        if gyro:
+            raise LiveError("--gyro needs --virtual (real units' MotionPlus is detected by itself)")
         import hid
 
         hid_module = hid_module or hid
@@ -73,17 +132,14 @@ def connect(roles: Sequence[str], side: str, mounts: dict[str, str], virtual: st
         spec = None
     else:
         clock = SimClock() if sim_clock else RealClock()
-        spec = parse_virtual(virtual, side, duration)
-        if faults == "acceptance":
-            settings = acceptance_settings(seed)
-        elif faults == "none":
-            settings = [VirtualSettings(seed=seed + i) for i in range(3)]
-        else:
-            raise LiveError(f"--faults must be none or acceptance, got {faults!r}")
+        if faults.startswith("mp-") and not gyro:
+            raise LiveError(f"--faults {faults} is a MotionPlus fault: it needs --gyro")
+        spec = parse_virtual(virtual, side, duration, gyro)
+        settings = fault_settings(faults, seed)
         every = {u.role: u for u in virtual_units(spec, side, clock, settings, mounts)}
         hid_module = VirtualHid([every[r] for r in roles])
         units = [Wiimote(every[r], every[r].path, r, clock=clock.now) for r in roles]
-        meta = {"scenario": virtual, "faults": faults, "seed": seed,
+        meta = {"scenario": virtual, "faults": faults, "seed": seed, "gyro": gyro,
                 "settings": {r: asdict(every[r].settings) for r in roles}}
     opened = []
     try:
@@ -109,7 +165,12 @@ def session_meta(conn: Connection, side: str, mounts: dict[str, str]) -> dict:
             "calibration": {"zero": list(cal.zero), "one_g": list(cal.one_g), "source": f"{u.calibration_source:#06x}"},
             "blocks": {f"{a:#06x}": b.hex() for a, b in u.calibration_blocks.items()},
         })
-    return {"format": FORMAT, "kind": "evo session", "evo": __version__, "side": side, "start_time": start,
+        if any(x.mp_present for x in conn.units):
+            devices[-1]["motionplus"] = None if not u.mp_present else {
+                "calibration": calibration_to_dict(u.mp_calibration), "source": u.mp_calibration_source,
+                "blocks": {f"{a:#08x}": b.hex() for a, b in u.mp_blocks.items()}}
+    fmt = FORMAT_GYRO if any(u.mp_present for u in conn.units) else FORMAT
+    return {"format": fmt, "kind": "evo session", "evo": __version__, "side": side, "start_time": start,
             "host_clock": "virtual simulated clock" if isinstance(conn.clock, SimClock) else "time.monotonic",
             "host_clock_start": conn.now(), "devices": devices,
             "mounts": dict(mounts), "rate_hint_hz": 100.0, "runs": [{"start_time": start}],
@@ -126,6 +187,9 @@ class UnitState:
     down_since: float | None = None
     last_try: float = -1e9
     silent_logged: bool = False
+    gyro_samples: int = 0
+    last_gyro_t: float | None = None
+    mp_silent_logged: bool = False
     events: list[str] = field(default_factory=list)
 
 
@@ -176,7 +240,11 @@ def record(conn: Connection, writer: SessionWriter | NullWriter, duration: float
                     for _ in range(64):
                         s = u.poll(0)
                         if s is not None:
-                            writer.sample(u.role, s.t, s.counts)
+                            writer.sample(u.role, s.t, s.counts, s.gyro, s.gyro_slow)
+                            if s.gyro is not None:
+                                st.gyro_samples += 1
+                                st.last_gyro_t = s.t
+                                st.mp_silent_logged = False
                             if st.last_t is not None and s.t - st.last_t > 1.5 * period:
                                 st.dropped += int(round((s.t - st.last_t) / period)) - 1
                             st.last_t = s.t
@@ -185,9 +253,11 @@ def record(conn: Connection, writer: SessionWriter | NullWriter, duration: float
                             if on_sample is not None:
                                 on_sample(u.role, s)
                         elif u.last_kind == "status":
-                            writer.event(clock.now(), u.role, "status", "unsolicited status report 0x20; re-armed 0x12 04 31")
+                            writer.event(clock.now(), u.role, "status",
+                                         f"unsolicited status report 0x20; re-armed {u.reporting_mode().hex(' ')}")
                         elif u.last_kind == "none":
                             break
+                    _notes(u, st, writer, clock, progress, start, silence)
                     last = st.last_t if st.last_t is not None else start
                     if clock.now() - last > silence and not st.silent_logged:
                         st.silent_logged = True
@@ -218,13 +288,33 @@ def record(conn: Connection, writer: SessionWriter | NullWriter, duration: float
     return state
 
 
+def _notes(u: Wiimote, st: UnitState, writer, clock, progress, start: float, silence: float) -> None:
+    """The driver's M+ notes as events (and said), and a mute M+ logged once per silence."""
+    while u.notes:
+        event, detail = u.notes.pop(0)
+        writer.event(clock.now(), u.role, event, detail)
+        if progress:
+            progress(f"{u.role}: {detail}")
+    if u.mp_active and not st.mp_silent_logged:
+        last = st.last_gyro_t if st.last_gyro_t is not None else start
+        if st.last_t is not None and st.last_t - last > silence:
+            st.mp_silent_logged = True
+            detail = (f"the MotionPlus is active but sent no gyro sample for {silence:g} s; recording the "
+                      f"accelerometer alone meanwhile")
+            writer.event(clock.now(), u.role, "mp_silent", detail)
+            if progress:
+                progress(f"{u.role}: {detail}")
+
+
 def progress_line(state: dict[str, UnitState], elapsed: float) -> str:
     parts = []
     for role, st in state.items():
         rate = st.samples / elapsed if elapsed > 0 else 0.0
         down = " DOWN" if st.down_since is not None else ""
-        parts.append(f"{role} {st.samples} samples {rate:.1f} Hz, ~{st.dropped} dropped{down}")
+        gyro = f", {st.gyro_samples} M+" if st.gyro_samples else ""
+        parts.append(f"{role} {st.samples} samples {rate:.1f} Hz{gyro}, ~{st.dropped} dropped{down}")
     return f"{elapsed:7.1f} s | " + " | ".join(parts)
 
 
-__all__ = ["connect", "record", "session_meta", "parse_virtual", "Connection", "progress_line", "NullWriter"]
+__all__ = ["connect", "record", "session_meta", "parse_virtual", "Connection", "progress_line", "NullWriter",
+           "FAULTS", "fault_settings", "CALIBRATION_INSTRUCTION"]

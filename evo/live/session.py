@@ -13,6 +13,13 @@ A session is a folder:
 * ``samples.csv``: header ``role,t,x,y,z``, then one line per 0x31 report in arrival order:
   the device's role, its receive time in seconds since the session's start (host clock,
   microseconds), and the 10-bit counts X, Y, Z exactly as decoded (lossless).
+  **Format 2** (a unit had a MotionPlus; issue 13): header ``role,t,x,y,z,gx,gy,gz,sx,sy,sz``:
+  the M+'s 14-bit counts in device order (gx pitch about X, gy roll about Y, gz yaw about Z)
+  and their slow flags (1 slow) exactly as decoded, or six empty fields in a report without
+  M+ data (a gap); each such device has ``motionplus`` in ``session.json`` (its calibration,
+  where it came from, the raw blocks), null for a unit without one.
+
+(A little over 300 lines: one format's writer and reader, kept together.)
 * ``events.csv``: header ``t,role,event,detail``: status reports, re-arms, unplugs and
   re-opens, dropped-report estimates, the end of a run.
 
@@ -35,11 +42,15 @@ import numpy as np
 from evo.atomic import atomic_write_text
 from evo.live.axes import MOUNTS, ROLES
 from evo.live.errors import SessionError
+from evo.live.motionplus import MotionPlusCalibration, calibration_from_dict
 from evo.live.protocol import Calibration
 
 FORMAT = 1
+FORMAT_GYRO = 2
 META, SAMPLES, EVENTS = "session.json", "samples.csv", "events.csv"
 SAMPLES_HEADER = "role,t,x,y,z"
+SAMPLES_HEADER_GYRO = "role,t,x,y,z,gx,gy,gz,sx,sy,sz"
+GYRO_FIELDS = ("gx", "gy", "gz", "sx", "sy", "sz")
 EVENTS_HEADER = "t,role,event,detail"
 REQUIRED_META = ("format", "side", "start_time", "host_clock", "devices")
 NEWLINE = b"\n"
@@ -68,6 +79,10 @@ class SessionWriter:
             if sorted(d["role"] for d in old["devices"]) != sorted(d["role"] for d in meta["devices"]):
                 raise SessionError(f"{self.folder}: --append needs the same roles as the session "
                                    f"({', '.join(d['role'] for d in old['devices'])})")
+            if old.get("format") != meta.get("format"):
+                raise SessionError(f"{self.folder}: --append needs the same units: the session is format "
+                                   f"{old.get('format')} ({'with' if old.get('format') == FORMAT_GYRO else 'without'} "
+                                   f"MotionPlus columns), this recording format {meta.get('format')}")
             tail = _tail_problem(self.folder / SAMPLES)
             if tail:
                 raise SessionError(f"{self.folder / SAMPLES}: {tail}; cannot append after a truncated line")
@@ -75,8 +90,9 @@ class SessionWriter:
             self.t0 = self.clock() - _last_time(self.folder / SAMPLES)
         else:
             self.t0 = self.clock()
+        self.gyro = meta.get("format") == FORMAT_GYRO
         atomic_write_text(self.folder / META, json.dumps(meta, indent=2) + "\n")
-        self.samples = self._open(SAMPLES, SAMPLES_HEADER, append)
+        self.samples = self._open(SAMPLES, SAMPLES_HEADER_GYRO if self.gyro else SAMPLES_HEADER, append)
         self.events = self._open(EVENTS, EVENTS_HEADER, append)
         self.last_flush = self.clock()
         self.count = 0
@@ -90,9 +106,13 @@ class SessionWriter:
     def time(self, host_t: float) -> float:
         return host_t - self.t0
 
-    def sample(self, role: str, host_t: float, counts: tuple[int, int, int]) -> None:
+    def sample(self, role: str, host_t: float, counts: tuple[int, int, int],
+               gyro: tuple[int, int, int] | None = None, slow: tuple[bool, bool, bool] | None = None) -> None:
         x, y, z = counts
-        self.samples.write(f"{role},{host_t - self.t0:.6f},{x},{y},{z}\n")
+        line = f"{role},{host_t - self.t0:.6f},{x},{y},{z}"
+        if self.gyro:
+            line += ",,,,,," if gyro is None else ",{},{},{},{},{},{}".format(*gyro, *(int(bool(v)) for v in slow))
+        self.samples.write(line + "\n")
         self.count += 1
         self.maybe_flush()
 
@@ -148,6 +168,9 @@ class DeviceLog:
     calibration: Calibration
     t: np.ndarray
     counts: np.ndarray  # (N, 3) int
+    gyro: np.ndarray | None = None  # (N, 3) int M+ counts, device order; -1 where none
+    gyro_slow: np.ndarray | None = None  # (N, 3) bool
+    mp_calibration: MotionPlusCalibration | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -188,8 +211,8 @@ def read_meta(folder: Path) -> dict:
     for key in REQUIRED_META:
         if key not in meta:
             raise SessionError(f"{path}: missing key {key!r}")
-    if meta["format"] != FORMAT:
-        raise SessionError(f"{path}: format {meta['format']!r}; this evo reads format {FORMAT}")
+    if meta["format"] not in (FORMAT, FORMAT_GYRO):
+        raise SessionError(f"{path}: format {meta['format']!r}; this evo reads formats {FORMAT} and {FORMAT_GYRO}")
     if meta["side"] not in ("left", "right"):
         raise SessionError(f"{path}: key 'side' must be 'left' or 'right', got {meta['side']!r}")
     if not isinstance(meta["devices"], list) or not meta["devices"]:
@@ -211,10 +234,33 @@ def read_meta(folder: Path) -> dict:
             Calibration(tuple(int(v) for v in cal["zero"]), tuple(int(v) for v in cal["one_g"]))
         except Exception as exc:  # missing keys, wrong types, bad values
             raise SessionError(f"{path}: devices[{i}] ({d['role']}): bad calibration ({exc})") from None
+        if d.get("motionplus") is not None:
+            try:
+                calibration_from_dict(d["motionplus"]["calibration"])
+            except Exception as exc:  # missing keys, wrong types, bad values
+                raise SessionError(f"{path}: devices[{i}] ({d['role']}): bad motionplus calibration "
+                                   f"({exc!r})") from None
     return meta
 
 
-def _parse_samples(path: Path, roles: set[str]) -> tuple[dict[str, list], list[str]]:
+def _gyro_fields(path: Path, n: int, role: str, parts: list[str]) -> tuple[int, ...]:
+    """The six M+ fields of a format-2 line: counts and flags, or all empty (-1s: no M+ data)."""
+    if all(v == "" for v in parts):
+        return (-1,) * 6
+    for name, v in zip(GYRO_FIELDS, parts):
+        try:
+            c = int(v)
+        except ValueError:
+            raise SessionError(f"{path}: line {n} ({role}), column {name}: {v!r} is not an integer "
+                               f"(the six gyro fields are all integers or all empty)") from None
+        limit = 16383 if name.startswith("g") else 1
+        if not 0 <= c <= limit:
+            what = "gyro count" if limit > 1 else "slow flag"
+            raise SessionError(f"{path}: line {n} ({role}), column {name}: {what} {c} outside 0..{limit}")
+    return tuple(int(v) for v in parts)
+
+
+def _parse_samples(path: Path, roles: set[str], gyro: bool = False) -> tuple[dict[str, list], list[str]]:
     if not path.is_file():
         raise SessionError(f"{path}: missing; a session needs its samples file")
     data = path.read_bytes()
@@ -229,20 +275,22 @@ def _parse_samples(path: Path, roles: set[str]) -> tuple[dict[str, list], list[s
         warnings.append(f"{path}: line {len(lines)} is truncated (the recording was cut off there); "
                         f"kept the {len(lines) - 2} complete lines before it")
     lines = lines[:-1]
-    if not lines or lines[0] != SAMPLES_HEADER:
-        raise SessionError(f"{path}: line 1: header must be {SAMPLES_HEADER!r}")
+    header = SAMPLES_HEADER_GYRO if gyro else SAMPLES_HEADER
+    if not lines or lines[0] != header:
+        raise SessionError(f"{path}: line 1: header must be {header!r} (format {FORMAT_GYRO if gyro else FORMAT})")
+    width = len(header.split(","))
     out: dict[str, list] = {r: [] for r in roles}
     last: dict[str, float] = {}
     for n, line in enumerate(lines[1:], start=2):
         parts = line.split(",")
-        if len(parts) != 5:
-            raise SessionError(f"{path}: line {n}: need 5 fields role,t,x,y,z, got {len(parts)}")
+        if len(parts) != width:
+            raise SessionError(f"{path}: line {n}: need {width} fields {header}, got {len(parts)}")
         role = parts[0]
         if role not in roles:
             raise SessionError(f"{path}: line {n}: role {role!r} is not a device of this session")
         try:
             t = float(parts[1])
-            c = [int(v) for v in parts[2:]]
+            c = [int(v) for v in parts[2:5]]
         except ValueError:
             raise SessionError(f"{path}: line {n}: t must be a number and x,y,z integers") from None
         if not math.isfinite(t):
@@ -253,7 +301,7 @@ def _parse_samples(path: Path, roles: set[str]) -> tuple[dict[str, list], list[s
         if role in last and t < last[role]:
             raise SessionError(f"{path}: line {n} ({role}): time goes back ({last[role]:.6f} then {t:.6f})")
         last[role] = t
-        out[role].append((t, *c))
+        out[role].append((t, *c, *(_gyro_fields(path, n, role, parts[5:]) if gyro else ())))
     return out, warnings
 
 
@@ -276,7 +324,8 @@ def read_session(folder: Path | str) -> Session:
     folder = Path(folder)
     meta = read_meta(folder)
     roles = {d["role"] for d in meta["devices"]}
-    rows, warnings = _parse_samples(folder / SAMPLES, roles)
+    gyro = meta["format"] == FORMAT_GYRO
+    rows, warnings = _parse_samples(folder / SAMPLES, roles, gyro)
     devices = {}
     for d in meta["devices"]:
         r = rows[d["role"]]
@@ -284,8 +333,16 @@ def read_session(folder: Path | str) -> Session:
             raise SessionError(f"{folder / SAMPLES}: device {d['role']} ({d['path']}) has no samples")
         arr = np.array(r, dtype=float)
         cal = Calibration(tuple(int(v) for v in d["calibration"]["zero"]), tuple(int(v) for v in d["calibration"]["one_g"]))
+        g = gs = mpcal = None
+        if gyro and d.get("motionplus") is not None:
+            g, gs = arr[:, 4:7].astype(np.int64), arr[:, 7:10] == 1
+            mpcal = calibration_from_dict(d["motionplus"]["calibration"])
+            if not np.any(g[:, 0] >= 0):  # claimed, never delivered: one warning, accelerometer only
+                warnings.append(f"{folder / META}: the {d['role']} unit claims a MotionPlus but {SAMPLES} has no "
+                                f"gyro sample for it; using its accelerometer alone")
+                g = gs = mpcal = None
         devices[d["role"]] = DeviceLog(d["role"], d["path"], d["serial"], d["mount"], cal, arr[:, 0],
-                                       arr[:, 1:].astype(np.int64))
+                                       arr[:, 1:4].astype(np.int64), g, gs, mpcal)
     ordered = {r: devices[r] for r in ROLES if r in devices}
     return Session(folder, meta, ordered, _parse_events(folder / EVENTS), warnings)
 

@@ -19,10 +19,10 @@ import numpy as np
 import pandas as pd
 from scipy.interpolate import make_smoothing_spline
 
-from evo.arm.geometry import ANGLE_NAMES, ArmGeometry
-from evo.arm.kinematics import sensor_readings_first
+from evo.arm.geometry import ANGLE_NAMES, CALIBRATION_POSE, ArmGeometry
+from evo.arm.kinematics import sensor_angular_velocity, sensor_readings_first
 from evo.arm.sensor import G
-from evo.fitness.motion import evaluate_plan, plan_movements
+from evo.fitness.motion import evaluate_plan, plan_movements, with_calibration
 from evo.fitness.scenario import ScenarioSpec, misplace, streams
 from evo.live.errors import LiveError
 
@@ -60,24 +60,40 @@ class Truth:
     def angles(self, t: np.ndarray) -> np.ndarray:
         return self.at(t)[0].T.copy()
 
+    def angular_velocity(self, t: np.ndarray, side: str | None = None) -> np.ndarray:
+        """Exact gyro rates (N, 3 sensors, 3 axes) in rad/s at times ``t``, in the sensor
+        frames of a ``side`` arm (:func:`evo.arm.kinematics.sensor_angular_velocity`)."""
+        geom = self.geometry if side is None else replace(self.geometry, side=side)
+        a, da, _ = self.at(t)
+        return sensor_angular_velocity(np.ascontiguousarray(a.T), np.ascontiguousarray(da.T), geom)
+
 
 def truth_of_spec(spec) -> Truth:
-    """The truth of a ScenarioSpec or MocapSpec (their own motion, true arm and nominal arm)."""
-    from evo.mocap.scenario import MocapSpec, angle_splines, evaluate_splines
+    """The truth of a ScenarioSpec or MocapSpec (their own motion, true arm and nominal arm),
+    with the spec's calibration lead-in (issue 13) exactly as its ``simulate`` makes it."""
+    from evo.mocap.scenario import TRANSITION, MocapSpec, _lead_in, angle_splines, evaluate_splines
 
     if isinstance(spec, MocapSpec):
         start, end = spec.window()
         splines = angle_splines(str(spec.path), spec.arm, spec.scale, spec.smoothing)
+        hold = getattr(spec, "calibration", 0.0)
+        lead = hold + TRANSITION if hold > 0 else 0.0
 
         def motion(t: np.ndarray):
-            return tuple(x.T for x in evaluate_splines(splines, start + t))
+            a, da, dda = evaluate_splines(splines, start + np.maximum(t - lead, 0.0))
+            if lead > 0:
+                a, da, dda = _lead_in(t, a, da, dda, hold, splines, start)
+            return a.T, da.T, dda.T
 
         geometry = spec.geometry
         _, _, _, _, mount_rng = streams(spec.seed)
-        return Truth(motion, end - start, misplace(geometry, spec.noise, mount_rng), geometry.nominal(), spec.label)
+        return Truth(motion, end - start + lead, misplace(geometry, spec.noise, mount_rng), geometry.nominal(),
+                     spec.label)
     if isinstance(spec, ScenarioSpec):
         motion_rng, _, _, _, mount_rng = streams(spec.seed)
         plan = plan_movements(motion_rng, spec.geometry.limits, spec.duration, spec.t_range)
+        if spec.calibration > 0:
+            plan = with_calibration(plan, np.asarray(CALIBRATION_POSE), spec.calibration)
         return Truth(lambda t: evaluate_plan(plan, t), spec.duration,
                      misplace(spec.geometry, spec.noise, mount_rng), spec.geometry.nominal(), spec.label)
     raise LiveError(f"cannot play {spec!r}: need a ScenarioSpec or a MocapSpec")

@@ -19,6 +19,20 @@ that status report were lost), an unplug at ``unplug_at`` (every call fails unti
 unit is opened again after ``replug_after`` seconds; None: gone), calibration reads
 answered with an error nibble (``read_error``) or not at all (``silent``).
 
+**MotionPlus** (issue 13; bytes in :mod:`evo.live.motionplus`). A unit playing a spec with
+gyros (``spec.gyro`` set, and ``motionplus``) has an M+: it answers 0xA600FA with the
+inactive identifier and 0xA60020 with Dolphin's nominal calibration, acknowledges register
+writes (0x22), activates on 0x55 → 0xA600F0 then 0x04 → 0xA600FE (then answers 0xA400FA
+with the active identifier and sends a status report with the extension bit, stopping the
+stream until the mode is re-sent, as wiibrew says), and in mode 0x35 puts the scenario's
+gyro counts (:func:`render_gyro`: the simulator's MotionPlus model of the truth's exact
+rates, with the spec's bias, drift and noise from a stream of its own, in the unit's device
+axes) in the first 6 extension bytes. Faults: ``mp_silent`` (it claims an M+, activates,
+but its 0x35 reports carry no M+ data: ``is_mp_data`` 0), ``mp_unplug_at`` (the M+ is pulled
+out at that time: a status report with the extension bit clear, extension bytes empty;
+plugged back after ``mp_replug_after`` seconds, inactive again: a status report with the
+bit set, and M+ data only once re-activated).
+
 Clocks: :class:`RealClock` sleeps; :class:`SimClock` only advances a number, so tests and
 benches run a minute of streaming in a second.
 
@@ -33,9 +47,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from evo.arm.geometry import SENSOR_NAMES
+from evo.arm.gyro import counts_from_rate
 from evo.arm.sensor import G
+from evo.live import motionplus as mp
 from evo.live import protocol as p
-from evo.live.axes import to_device
+from evo.live.axes import gyro_counts_to_device, to_device
 from evo.live.truth import Truth, truth_of_spec
 
 
@@ -82,6 +98,10 @@ class VirtualSettings:
     read_error: int = 0
     mute_at: float | None = None
     seed: int = 0
+    motionplus: bool = True
+    mp_silent: bool = False
+    mp_unplug_at: float | None = None
+    mp_replug_after: float | None = None
 
 
 def draw_calibration(rng: np.random.Generator) -> p.Calibration:
@@ -102,6 +122,52 @@ def render_counts(truth: Truth, role: str, side: str, mount: str, cal: p.Calibra
     c = np.clip(np.floor(raw + 0.5), 0, 1023).astype(np.int64)
     c[:, 1:] &= ~1
     return c
+
+
+@dataclass
+class GyroNoise:
+    """One unit's MotionPlus error state (the simulator's :func:`evo.fitness.scenario.sense_gyro`
+    model, carried across the double's chunks): a per-axis bias, a random walk, white noise."""
+
+    spec: object
+    rng: np.random.Generator
+    bias: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    walk: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    last_t: float | None = None
+
+    def __post_init__(self) -> None:
+        deg = np.pi / 180.0
+        self.bias = self.rng.uniform(-1.0, 1.0, size=3) * self.spec.zero_offset * deg
+
+    def error(self, t: np.ndarray) -> np.ndarray:
+        """The error (N, 3) rad/s added at times ``t`` (increasing, after every earlier call)."""
+        deg = np.pi / 180.0
+        n = len(t)
+        err = np.broadcast_to(self.bias, (n, 3)).copy()
+        if self.spec.drift > 0 and n:
+            prev = t[0] if self.last_t is None else self.last_t
+            dt = np.maximum(np.diff(np.concatenate([[prev], t])), 0.0)
+            steps = self.rng.normal(0.0, 1.0, size=(n, 3)) * np.sqrt(dt)[:, None] * self.spec.drift * deg
+            walk = self.walk + np.cumsum(steps, axis=0)
+            self.walk = walk[-1].copy()
+            err += walk
+        if self.spec.noise > 0:
+            err += self.rng.normal(0.0, self.spec.noise * deg, size=(n, 3))
+        if n:
+            self.last_t = float(t[-1])
+        return err
+
+
+def render_gyro(truth: Truth, role: str, side: str, mount: str, t: np.ndarray,
+                noise: GyroNoise | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """14-bit M+ counts (N, 3) and slow flags in the unit's device order (pitch, roll, yaw)
+    at truth times ``t``: the exact rates of the truth in the model's sensor frame, plus
+    ``noise``, through :func:`evo.arm.gyro.counts_from_rate`, then into device axes."""
+    w = truth.angular_velocity(t, side)[:, SENSOR_NAMES.index(role), :]
+    if noise is not None:
+        w = w + noise.error(np.asarray(t, dtype=float))
+    counts, slow = counts_from_rate(w)
+    return gyro_counts_to_device(counts, side, mount), slow  # the map is diagonal: flags stay
 
 
 @dataclass
@@ -148,6 +214,16 @@ class VirtualWiimote:
         self.emitted = 0
         self.delivered = 0
         self.dropped = 0
+        self.mode = p.REPORT_ACCEL
+        gyro = getattr(self.spec, "gyro", None)
+        self.has_mp = bool(self.settings.motionplus and gyro is not None)
+        self.mp_noise = GyroNoise(gyro, np.random.default_rng(np.random.SeedSequence([self.settings.seed, 0x6779]))) \
+            if self.has_mp else None
+        self.mp_initialised = False
+        self.mp_active = False
+        self.mp_plugged = self.has_mp
+        self.mp_unplug_sent = False
+        self.mp_replug_sent = False
 
     # --- the hid.device interface -----------------------------------------------------
 
@@ -162,6 +238,8 @@ class VirtualWiimote:
                 raise OSError("open failed")
             self.unplugged, self.queue, self.streaming = False, [], False
             self.replugged = True
+            self.mp_active = self.mp_initialised = False  # a power cycle: the M+ is inactive again
+            self.mode = p.REPORT_ACCEL
             self.next_k = int(np.ceil((now - self.origin) * s.rate))
         self.opened = True
 
@@ -185,14 +263,21 @@ class VirtualWiimote:
         self.writes.append(b)
         if b[:1] == b"\x11":
             self.leds = b[1] & 0xF0
-        elif b[:1] == b"\x12" and len(b) >= 3 and b[2] == p.REPORT_ACCEL and b[1] & 0x04:
+        elif b[:1] == b"\x12" and len(b) >= 3 and b[2] in (p.REPORT_ACCEL, mp.REPORT_ACCEL_EXT) and b[1] & 0x04:
             self.streaming = True
+            self.mode = b[2]
             self.next_k = max(self.next_k, int(np.ceil((now - self.origin) * self.settings.rate)))
         elif b[:1] == b"\x17" and len(b) >= 7 and not self.settings.silent:
             address = (b[2] << 16) | (b[3] << 8) | b[4]
             size = (b[5] << 8) | b[6]
-            data = b"" if self.settings.read_error else self._memory(address, size)
-            self._push(now + self.settings.latency, p.read_reply(address & 0xFFFF, data, self.settings.read_error))
+            if b[1] & mp.SPACE_REGISTERS:
+                data, error = self._register(address, size)
+            else:
+                error = self.settings.read_error
+                data = b"" if error else self._memory(address, size)
+            self._push(now + self.settings.latency, p.read_reply(address & 0xFFFF, data, error))
+        elif b[:1] == bytes([mp.REPORT_WRITE]) and len(b) >= 7 and not self.settings.silent:
+            self._write_register(now, (b[2] << 16) | (b[3] << 8) | b[4], b[6:6 + max(b[5], 1)])
         return len(b)
 
     def read(self, max_length: int, timeout_ms: int = 0) -> list[int]:
@@ -211,7 +296,7 @@ class VirtualWiimote:
             if not self.queue or self.queue[0][0] > now:
                 return []
         _, report = self.queue.pop(0)
-        if report[0] == p.REPORT_ACCEL:
+        if report[0] in (p.REPORT_ACCEL, mp.REPORT_ACCEL_EXT):
             self.delivered += 1
         return list(report[:max_length])
 
@@ -241,6 +326,56 @@ class VirtualWiimote:
             eeprom[a:a + 10] = block
         return bytes(eeprom[address:address + size])
 
+    def _register(self, address: int, size: int) -> tuple[bytes, int]:
+        """A read of the control registers: the M+'s identifiers and calibration, or error 8
+        (no such address) where nothing answers."""
+        inactive = self.mp_plugged and not self.mp_active
+        if address == mp.ID_ADDRESS and inactive:
+            return mp.ID_INACTIVE[:size], 0
+        if address == mp.EXT_ID_ADDRESS and self.mp_plugged and self.mp_active:
+            return mp.ID_ACTIVE[:size], 0
+        cal = mp.calibration_block(mp.NOMINAL_CALIBRATION)
+        lo = mp.CALIBRATION_ADDRESS
+        if inactive and lo <= address and address + size <= lo + mp.CALIBRATION_SIZE:
+            return cal[address - lo:address - lo + size], 0
+        return b"", 8
+
+    def _write_register(self, now: float, address: int, data: bytes) -> None:
+        """0x55 → 0xA600F0 initialises the M+, then 0x04 → 0xA600FE activates it: a status
+        report with the extension bit follows and the stream stops until the mode is re-sent."""
+        error = 0
+        if address == mp.INIT_ADDRESS and data[:1] == bytes([mp.INIT_VALUE]) and self.mp_plugged:
+            self.mp_initialised = True
+        elif address == mp.MODE_ADDRESS and data[:1] == bytes([mp.MODE_VALUE]) and self.mp_initialised:
+            self._emit_until(now)
+            self.mp_active = True
+            self.streaming = False
+            self._push(now + 2 * self.settings.latency, p.status_report(leds=self.leds, extension=True))
+        elif not self.mp_plugged:
+            error = 7
+        self._push(now + self.settings.latency, mp.ack_report(mp.REPORT_WRITE, error))
+
+    def _mp_events(self, now: float) -> None:
+        """The M+ pulled out at ``mp_unplug_at`` and plugged back after ``mp_replug_after``."""
+        s = self.settings
+        if not self.has_mp or s.mp_unplug_at is None:
+            return
+        at = self.origin + s.mp_unplug_at
+        if not self.mp_unplug_sent and now >= at:
+            self._emit_until(at)
+            self.mp_unplug_sent = True
+            self.mp_plugged = self.mp_active = self.mp_initialised = False
+            self._push(at + s.latency, p.status_report(leds=self.leds, extension=False))
+            self.streaming = False
+        if s.mp_replug_after is not None and self.mp_unplug_sent and not self.mp_replug_sent \
+                and now >= at + s.mp_replug_after:
+            back = at + s.mp_replug_after
+            self._emit_until(back)
+            self.mp_replug_sent = True
+            self.mp_plugged = True  # back, inactive: the host must activate it again
+            self._push(back + s.latency, p.status_report(leds=self.leds, extension=True))
+            self.streaming = False
+
     def _push(self, at: float, report: bytes) -> None:
         self.queue.append((at, report))
         self.queue.sort(key=lambda x: x[0])
@@ -266,6 +401,7 @@ class VirtualWiimote:
             self._emit_until(self.origin + s.mute_at)
             self.muted = True
             self.streaming = False  # a lost status report: it stops streaming with no word
+        self._mp_events(now)
         self._emit_until(now)
 
     def _emit_until(self, host_t: float) -> None:
@@ -281,13 +417,23 @@ class VirtualWiimote:
         truth_t = (h - self.origin - s.clock_offset) * (1.0 + s.drift_ppm * 1e-6)
         counts = render_counts(self.truth, self.role, self.side, self.mount, self.calibration, truth_t,
                                self.noise_counts, self.rng)
+        ext = None
+        if self.mode == mp.REPORT_ACCEL_EXT:
+            ext = [b"\x00" * 16] * len(k)  # no M+ data (is_mp_data 0): inactive, unplugged or mute
+            if self.mp_active and self.mp_plugged and not s.mp_silent:
+                gc, gs = render_gyro(self.truth, self.role, self.side, self.mount, truth_t, self.mp_noise)
+                ext = [mp.encode_block(mp.MotionPlusData(tuple(int(v) for v in c), tuple(bool(v) for v in f)))
+                       for c, f in zip(gc, gs)]
         keep = self.rng.random(len(k)) >= s.drop
         arrive = h + s.latency + np.abs(self.rng.normal(0.0, s.jitter, size=len(k)))
         arrive = np.maximum.accumulate(arrive)  # one link delivers in order
         self.dropped += int(np.sum(~keep))
-        for a, c, ok in zip(arrive, counts, keep):
+        for i, (a, c, ok) in enumerate(zip(arrive, counts, keep)):
             if ok:
-                self.queue.append((float(a), p.encode_accel(int(c[0]), int(c[1]), int(c[2]))))
+                report = p.encode_accel(int(c[0]), int(c[1]), int(c[2]))
+                if ext is not None:
+                    report = mp.encode_report(report, ext[i])
+                self.queue.append((float(a), report))
                 self.emitted += 1
         self.queue.sort(key=lambda x: x[0])
 
