@@ -395,7 +395,7 @@ class VirtualWiimote:
         if s.status_at is not None and not self.status_sent and now >= self.origin + s.status_at:
             self._emit_until(self.origin + s.status_at)
             self.status_sent = True
-            self._push(self.origin + s.status_at + s.latency, p.status_report(leds=self.leds))
+            self._push(self.origin + s.status_at + s.latency, p.status_report(leds=self.leds, extension=self.mp_plugged))
             self.streaming = False  # the device stops streaming until the mode is re-sent
         if s.mute_at is not None and not self.muted and now >= self.origin + s.mute_at:
             self._emit_until(self.origin + s.mute_at)
