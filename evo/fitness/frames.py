@@ -109,7 +109,8 @@ def read_table(path: Path) -> pd.DataFrame:
     raise FramesError(f"{path}: frames files end in .parquet or .csv")
 
 
-def _block(df: pd.DataFrame, names: list[str], path: Path, required: bool) -> np.ndarray | None:
+def _block(df: pd.DataFrame, names: list[str], path: Path, required: bool,
+           allow_nan: bool = False) -> np.ndarray | None:
     present = [c for c in names if c in df.columns]
     if not present and not required:
         return None
@@ -125,7 +126,7 @@ def _block(df: pd.DataFrame, names: list[str], path: Path, required: bool) -> np
                 row = int(np.argmax(nan.to_numpy()))
                 raise FramesError(f"{path}: row {row + 1}, column {c}: not a number ({str(df[c].iloc[row])[:40]!r})")
     arr = block.to_numpy(dtype=float)
-    bad = np.argwhere(~np.isfinite(arr))
+    bad = np.argwhere(np.isinf(arr) if allow_nan else ~np.isfinite(arr))
     if len(bad):
         row, col = bad[0]
         raise FramesError(f"{path}: row {row + 1}, column {names[col]}: not a finite number")
@@ -182,7 +183,7 @@ def _gyro_blocks(df: pd.DataFrame, path: Path, shape: tuple[int, int, int]) -> d
     truth = _block(df, RATE_TRUTH_COLUMNS, path, False)
     counts = _block(df, GYRO_COUNT_COLUMNS, path, False)
     slow = _block(df, GYRO_SLOW_COLUMNS, path, False)
-    observed = _block(df, GYRO_COLUMNS, path, False)
+    observed = _block(df, GYRO_COLUMNS, path, False, allow_nan=True)  # NaN: no gyro there (a live M+ gap)
     if counts is not None:
         bad = check_counts(counts)
         if len(bad):
