@@ -211,6 +211,15 @@ def test_driver_detects_activates_and_reports_35():
     assert w.status_reports == 1 and dev.writes[-1] == mp.SET_REPORTING_35  # the activation's, re-armed
 
 
+def test_an_unsolicited_status_report_re_arms_0x35_and_keeps_the_motionplus():
+    dev, w = gyro_unit("upper", status_at=1.0)
+    samples = drain(w, dev.origin + 2.0)
+    t = np.array([s.t for s in samples]) - dev.origin
+    assert w.status_reports == 2 and not w.notes  # the activation's and the unsolicited one
+    assert all(s.gyro is not None for s in samples) and (t > 1.5).sum() > 40
+    assert dev.writes[-1] == mp.SET_REPORTING_35
+
+
 def test_unit_without_motionplus_runs_as_before():
     plain = replace(SPEC, gyro=None, calibration=0.0)
     dev, w = gyro_unit("fore", spec=plain)
@@ -271,6 +280,17 @@ def test_mp_unplug_marks_a_gap_and_nan_rows(tmp_path):
     assert nan.any() and not np.isnan(frames.gyro[:, :2]).any()
     assert (frames.gyro_counts[nan, 2] == 0).all()
     assert not np.isnan(frames.observed).any()  # the accelerometer went on
+
+
+def test_frames_with_gyro_gaps_round_trip_through_a_frames_file(tmp_path):
+    from evo.fitness.frames import read_frames, write_frames
+
+    frames, _ = session_frames(read_session(record_virtual(tmp_path, "u", faults="mp-unplug", seconds=5.0)))
+    for suffix in (".parquet", ".csv"):
+        write_frames(frames, tmp_path / f"f{suffix}")
+        back = read_frames(tmp_path / f"f{suffix}")
+        assert np.array_equal(back.gyro, frames.gyro, equal_nan=True) and np.isnan(back.gyro).any()
+        assert np.array_equal(back.gyro_counts, frames.gyro_counts) and np.array_equal(back.gyro_slow, frames.gyro_slow)
 
 
 def test_claims_motionplus_but_sends_none(tmp_path):
