@@ -272,6 +272,7 @@ def test_mp_unplug_marks_a_gap_and_nan_rows(tmp_path):
     d = record_virtual(tmp_path, "u", faults="mp-unplug", seconds=6.0)
     events = (d / "events.csv").read_text()
     assert ",hand,mp_unplug," in events and ",hand,mp_replug," in events
+    assert ",mp_silent," not in events  # re-activated: not mute
     s = read_session(d)
     frames, gaps = session_frames(s)
     gap = [g for g in gaps if g.role == "hand M+"]
@@ -297,7 +298,8 @@ def test_claims_motionplus_but_sends_none(tmp_path):
     d = record_virtual(tmp_path, "s", faults="mp-silent", seconds=3.0)
     assert (d / "events.csv").read_text().count(",mp_silent,") == 3
     s = read_session(d)
-    assert len(s.warnings) == 3 and "claims a MotionPlus" in s.warnings[0]
+    assert s.warnings == [f"{d / 'session.json'}: the upper, fore, hand units claim a MotionPlus but samples.csv "
+                          f"has no gyro sample for them; using the accelerometer alone"]
     frames, _ = session_frames(s)
     assert frames.gyro is None and len(frames) > 50
 
@@ -392,3 +394,27 @@ def test_record_cli_asks_for_the_calibration_pose_and_refuses_mp_faults_without_
     assert "needs --gyro" in capsys.readouterr().err and not (tmp_path / "n").exists()
     assert main(["replay", str(tmp_path / "r"), "--config", "runs/all/best_export.toml",
                  "-o", str(tmp_path / "a.csv")]) == 0
+
+
+def test_align_and_logs_set_carry_the_gyro(tmp_path, capsys):
+    """A registered gyro session as a "logs" scenario: its frames carry the M+ rates on the
+    truth's clock, close to the truth's own angular velocity there."""
+    from evo.cli import main
+    from evo.fitness.scenarios import TRAIN_GYRO, scenario_set
+
+    take = tmp_path / "logs" / "take"
+    assert main(["record", "-o", str(take), "--virtual", "sim:medium:4", "--gyro", "--sim-clock", "--duration", "8",
+                 "--quiet"]) == 0
+    sc = ScenarioSpec(seed=4, regime="medium", duration=8.0, dt=0.01, gyro=TRAIN_GYRO, calibration=1.0).simulate()
+    truth = tmp_path / "truth.csv"
+    import pandas as pd
+    pd.DataFrame({"t": sc.frames.t, **{f"a{i + 1}": sc.frames.angles[:, i] for i in range(7)}}).to_csv(truth, index=False)
+    assert main(["align", str(take), str(truth), "--config", "runs/all/best_export.toml", "--save"]) == 0
+    capsys.readouterr()
+    (spec,) = scenario_set("logs", folder=str(tmp_path / "logs"))
+    frames = spec.simulate().frames
+    assert frames.gyro is not None and not np.isnan(frames.gyro).any() and len(frames) > 150
+    exact = truth_of_spec(ScenarioSpec(seed=4, regime="medium", duration=8.0, calibration=1.0)).angular_velocity(frames.t)
+    err = np.abs(frames.gyro - exact)
+    assert np.median(err) < 0.05 and np.abs(exact).max() > 2.0  # bias ±1 deg/s, ≤ 10 ms old samples
+    assert np.corrcoef(frames.gyro.ravel(), exact.ravel())[0, 1] > 0.99

@@ -25,6 +25,8 @@ bit is clear while the M+ was active means it was pulled out: the unit goes on i
 (the accelerometer keeps recording) and :attr:`Wiimote.notes` says so; one with the bit
 set again re-activates it. Data reports that arrive while the driver waits for a reply are
 kept and returned by the next :meth:`Wiimote.poll`, so activating loses no sample.
+
+(A little over 300 lines: one unit's requests, replies and state, the MotionPlus's among them.)
 """
 
 from __future__ import annotations

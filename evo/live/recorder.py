@@ -12,6 +12,8 @@ six empty fields in a report without M+ data); the driver's M+ notes (pulled out
 a calibration it could not use) become events, and a unit whose M+ is active but has sent
 no gyro sample for ``silence`` seconds gets one ``mp_silent`` event: its accelerometer
 keeps recording either way, and the frames mark the gap.
+
+(A little over 300 lines: connecting, the session's metadata and the loop, which share one state.)
 """
 
 from __future__ import annotations
@@ -190,6 +192,7 @@ class UnitState:
     gyro_samples: int = 0
     last_gyro_t: float | None = None
     mp_silent_logged: bool = False
+    mp_was_active: bool = False
     events: list[str] = field(default_factory=list)
 
 
@@ -295,6 +298,9 @@ def _notes(u: Wiimote, st: UnitState, writer, clock, progress, start: float, sil
         writer.event(clock.now(), u.role, event, detail)
         if progress:
             progress(f"{u.role}: {detail}")
+    if u.mp_active and not st.mp_was_active:  # (re-)activated: its silence counts from now
+        st.last_gyro_t = clock.now()
+    st.mp_was_active = u.mp_active
     if u.mp_active and not st.mp_silent_logged:
         last = st.last_gyro_t if st.last_gyro_t is not None else start
         if st.last_t is not None and st.last_t - last > silence:

@@ -326,7 +326,7 @@ def read_session(folder: Path | str) -> Session:
     roles = {d["role"] for d in meta["devices"]}
     gyro = meta["format"] == FORMAT_GYRO
     rows, warnings = _parse_samples(folder / SAMPLES, roles, gyro)
-    devices = {}
+    devices, mute = {}, []
     for d in meta["devices"]:
         r = rows[d["role"]]
         if not r:
@@ -338,11 +338,14 @@ def read_session(folder: Path | str) -> Session:
             g, gs = arr[:, 4:7].astype(np.int64), arr[:, 7:10] == 1
             mpcal = calibration_from_dict(d["motionplus"]["calibration"])
             if not np.any(g[:, 0] >= 0):  # claimed, never delivered: one warning, accelerometer only
-                warnings.append(f"{folder / META}: the {d['role']} unit claims a MotionPlus but {SAMPLES} has no "
-                                f"gyro sample for it; using its accelerometer alone")
+                mute.append(d["role"])
                 g = gs = mpcal = None
         devices[d["role"]] = DeviceLog(d["role"], d["path"], d["serial"], d["mount"], cal, arr[:, 0],
                                        arr[:, 1:4].astype(np.int64), g, gs, mpcal)
+    if mute:
+        warnings.append(f"{folder / META}: the {', '.join(mute)} unit{'s' if len(mute) > 1 else ''} claim{'' if len(mute) > 1 else 's'} "
+                        f"a MotionPlus but {SAMPLES} has no gyro sample for {'them' if len(mute) > 1 else 'it'}; "
+                        f"using the accelerometer alone")
     ordered = {r: devices[r] for r in ROLES if r in devices}
     return Session(folder, meta, ordered, _parse_events(folder / EVENTS), warnings)
 

@@ -36,7 +36,8 @@ bit set, and M+ data only once re-activated).
 Clocks: :class:`RealClock` sleeps; :class:`SimClock` only advances a number, so tests and
 benches run a minute of streaming in a second.
 
-(A little over 300 lines: one device, its hid.device interface and its insides, kept together.)
+(About 470 lines: one device, its hid.device interface and its insides, the MotionPlus's registers
+and stream among them, kept together: every part reads and changes the same state.)
 """
 
 from __future__ import annotations
