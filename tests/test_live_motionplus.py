@@ -251,9 +251,15 @@ def record_virtual(tmp_path, name, faults="none", seconds=3.0, gyro=True, seed=0
     return tmp_path / name
 
 
+@pytest.fixture(scope="module")
+def unplugged(tmp_path_factory):
+    """A session whose hand unit's M+ is pulled out at 3 s and back at 4 s."""
+    return record_virtual(tmp_path_factory.mktemp("mp"), "u", faults="mp-unplug", seconds=5.0)
+
+
 def test_sim_clock_gyro_session_replays_to_the_same_counts(tmp_path):
-    a = record_virtual(tmp_path, "a")
-    b = record_virtual(tmp_path, "b")
+    a = record_virtual(tmp_path, "a", seconds=2.0)
+    b = record_virtual(tmp_path, "b", seconds=2.0)
     assert (a / "samples.csv").read_bytes() == (b / "samples.csv").read_bytes()
     meta = json.loads((a / "session.json").read_text())
     assert meta["format"] == 2 and all(d["motionplus"]["source"] == "0xa60020" for d in meta["devices"])
@@ -268,8 +274,8 @@ def test_sim_clock_gyro_session_replays_to_the_same_counts(tmp_path):
     assert (gyro_counts_to_model(fore.gyro[: i + 1], "left", "along")[-3:] >= 1).all()
 
 
-def test_mp_unplug_marks_a_gap_and_nan_rows(tmp_path):
-    d = record_virtual(tmp_path, "u", faults="mp-unplug", seconds=6.0)
+def test_mp_unplug_marks_a_gap_and_nan_rows(unplugged):
+    d = unplugged
     events = (d / "events.csv").read_text()
     assert ",hand,mp_unplug," in events and ",hand,mp_replug," in events
     assert ",mp_silent," not in events  # re-activated: not mute
@@ -283,10 +289,10 @@ def test_mp_unplug_marks_a_gap_and_nan_rows(tmp_path):
     assert not np.isnan(frames.observed).any()  # the accelerometer went on
 
 
-def test_frames_with_gyro_gaps_round_trip_through_a_frames_file(tmp_path):
+def test_frames_with_gyro_gaps_round_trip_through_a_frames_file(unplugged, tmp_path):
     from evo.fitness.frames import read_frames, write_frames
 
-    frames, _ = session_frames(read_session(record_virtual(tmp_path, "u", faults="mp-unplug", seconds=5.0)))
+    frames, _ = session_frames(read_session(unplugged))
     for suffix in (".parquet", ".csv"):
         write_frames(frames, tmp_path / f"f{suffix}")
         back = read_frames(tmp_path / f"f{suffix}")
