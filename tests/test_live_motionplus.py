@@ -424,3 +424,27 @@ def test_align_and_logs_set_carry_the_gyro(tmp_path, capsys):
     err = np.abs(frames.gyro - exact)
     assert np.median(err) < 0.05 and np.abs(exact).max() > 2.0  # bias ±1 deg/s, ≤ 10 ms old samples
     assert np.corrcoef(frames.gyro.ravel(), exact.ravel())[0, 1] > 0.99
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+@pytest.mark.parametrize("angle", [3, 5])
+def test_a_flat_unit_turned_anticlockwise_seen_from_above_reads_a_positive_yaw(side, angle):
+    """The one sign the docs ask to check on hardware, on the model side: the hand unit lies
+    flat, buttons up (all angles 0); turning it about the vertical (a4 or a6) by the
+    right-hand rule about up (anticlockwise seen from above, from the hand's positions)
+    must give a yaw count above 8192 through the kinematics and the device map."""
+    from evo.arm.gyro import counts_from_rate
+    from evo.arm.kinematics import end_points, sensor_angular_velocity
+
+    geometry = replace(DEFAULT_GEOMETRY, side=side)
+    a0 = np.zeros((1, 7))
+    a1 = a0.copy()
+    a1[0, angle] = 1e-4
+    e0, e1 = end_points(a0, geometry)[0], end_points(a1, geometry)[0]
+    p0, p1 = e0[2] - e0[1], e1[2] - e1[1]  # the held object's direction, before and after
+    turn_about_up = np.cross(p0, p1)[2]  # world z is up (a flat unit's +z reads +1 g)
+    rate = np.zeros((1, 7))
+    rate[0, angle] = 1.0
+    device = gyro_to_model(sensor_angular_velocity(a0, rate, geometry)[0, 2], side, "along")  # its own inverse
+    yaw = int(counts_from_rate(device)[0][2])
+    assert abs(turn_about_up) > 1e-6 and np.sign(yaw - 8192) == np.sign(turn_about_up)
