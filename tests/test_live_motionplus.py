@@ -242,9 +242,19 @@ def test_motionplus_unplugged_mid_stream_keeps_the_accelerometer_and_comes_back(
 # --- sessions ---------------------------------------------------------------------------
 
 
-def record_virtual(tmp_path, name, faults="none", seconds=3.0, gyro=True, seed=0):
+def record_virtual(tmp_path, name, faults="none", seconds=3.0, gyro=True, seed=0, sent=None):
+    """Record a virtual session; ``sent`` (a dict) gets every report each unit handed the driver."""
     conn = connect(["upper", "fore", "hand"], "left", {r: "along" for r in SENSOR_NAMES}, virtual="sim:medium",
                    faults=faults, sim_clock=True, seed=seed, duration=seconds, gyro=gyro)
+    if sent is not None:
+        for u in conn.units:
+            dev, log = u.device, sent.setdefault(u.role, [])
+
+            def read(n, timeout_ms=0, _dev=dev, _read=dev.read, _log=log):
+                r = _read(n, timeout_ms)
+                _log.append(bytes(r))
+                return r
+            dev.read = read
     writer = SessionWriter(tmp_path / name, session_meta(conn, "left", {r: "along" for r in SENSOR_NAMES}),
                            conn.clock.now)
     record(conn, writer, duration=seconds)
@@ -258,7 +268,8 @@ def unplugged(tmp_path_factory):
 
 
 def test_sim_clock_gyro_session_replays_to_the_same_counts(tmp_path):
-    a = record_virtual(tmp_path, "a", seconds=2.0)
+    sent = {}
+    a = record_virtual(tmp_path, "a", seconds=2.0, sent=sent)
     b = record_virtual(tmp_path, "b", seconds=2.0)
     assert (a / "samples.csv").read_bytes() == (b / "samples.csv").read_bytes()
     meta = json.loads((a / "session.json").read_text())
@@ -266,12 +277,18 @@ def test_sim_clock_gyro_session_replays_to_the_same_counts(tmp_path):
     s = read_session(a)
     frames, gaps = session_frames(s)
     assert frames.gyro is not None and not np.isnan(frames.gyro).any() and not gaps
-    # every line's counts are what the double sent: the frame counts are the latest lines' counts
+    # every M+ block the double sent is on a line, in order, exactly (lossless)
+    for role, log in s.devices.items():
+        blocks = [mp.decode_block(mp.decode_report(r)[1]) for r in sent[role] if r[:1] == b"\x35"]
+        blocks = [b for b in blocks if b is not None]
+        assert len(blocks) == len(log) > 150
+        assert log.gyro.tolist() == [list(b.counts) for b in blocks]
+        assert log.gyro_slow.tolist() == [list(b.slow) for b in blocks]
+    # and a frame's counts are its tick's latest line's, in model axes
     fore = s.devices["fore"]
-    i = np.searchsorted(fore.t, frames.t[-1], side="right") - 1
-    assert fore.gyro.min() >= 1 and fore.gyro.max() <= 16383
-    assert frames.gyro_counts[:, 1].min() >= 1
-    assert (gyro_counts_to_model(fore.gyro[: i + 1], "left", "along")[-3:] >= 1).all()
+    i = np.searchsorted(fore.t, frames.t[-1] + 0.015, side="right") - 1
+    assert frames.gyro_counts[-1, 1].tolist() in [gyro_counts_to_model(fore.gyro[j], "left", "along").tolist()
+                                                 for j in range(max(i - 3, 0), i + 1)]
 
 
 def test_mp_unplug_marks_a_gap_and_nan_rows(unplugged):
@@ -338,8 +355,8 @@ def test_bad_gyro_fields_name_file_line_and_column(tmp_path):
     (d / "samples.csv").write_text("role,t,x,y,z\n" + "\n".join(good) + "\n")
     with pytest.raises(SessionError, match="line 1: header must be 'role,t,x,y,z,gx,gy,gz,sx,sy,sz' \\(format 2\\)"):
         read_session(d)
-    d2 = write_gyro_session(tmp_path / "x" if (tmp_path / "x").mkdir() is None else tmp_path, good)
-    ok = read_session(d2)
+    (tmp_path / "ok").mkdir()
+    ok = read_session(write_gyro_session(tmp_path / "ok", good))
     assert ok.devices["hand"].gyro.tolist() == [[8192] * 3] * 3
 
 
