@@ -220,6 +220,20 @@ def test_an_unsolicited_status_report_re_arms_0x35_and_keeps_the_motionplus():
     assert dev.writes[-1] == mp.SET_REPORTING_35
 
 
+def test_an_already_active_motionplus_is_found_at_0xa4():
+    """hid-wiimote activates an M+ itself when something opens its input devices: the id at
+    0xA600FA is then gone, the active one answers at 0xA400FA and the calibration at 0xA40020."""
+    dev = VirtualWiimote(spec_on("left"), "fore", settings=VirtualSettings(jitter=0.0), clock=SimClock(),
+                         path=b"virtual:fore")
+    dev.mp_initialised = dev.mp_active = True
+    w = Wiimote(dev, dev.path, "fore", clock=dev.clock.now)
+    w.open()
+    assert w.mp_present and w.mp_active and w.mp_calibration_source == "0xa40020"
+    assert w.mp_calibration == mp.NOMINAL_CALIBRATION and not [b for b in dev.writes if b[0] == 0x16]
+    assert dev.writes[-1] == mp.SET_REPORTING_35
+    assert all(s.gyro is not None for s in drain(w, dev.clock.now() + 0.5))
+
+
 def test_unit_without_motionplus_runs_as_before():
     plain = replace(SPEC, gyro=None, calibration=0.0)
     dev, w = gyro_unit("fore", spec=plain)

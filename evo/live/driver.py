@@ -194,24 +194,32 @@ class Wiimote:
         """Detect an inactive M+ by its identifier, read its calibration, activate it."""
         reply = self.read_register(mp.ID_ADDRESS, 6)
         if reply.error or bytes(reply.data[:6]) != mp.ID_INACTIVE:
-            if self.mp_present:  # re-opened while still active (the remote kept power)
-                active = self.read_register(mp.EXT_ID_ADDRESS, 6)
-                self.mp_active = not active.error and bytes(active.data[:6]) == mp.ID_ACTIVE
+            # already active (hid-wiimote activates an M+ itself when its input devices are
+            # opened; or a re-open of a remote that kept power): it answers at 0xA4 now
+            active = self.read_register(mp.EXT_ID_ADDRESS, 6)
+            self.mp_active = not active.error and bytes(active.data[:6]) == mp.ID_ACTIVE
+            if self.mp_active and not self.mp_present:
+                self.mp_present = True
+                self._read_mp_calibration(mp.ACTIVE_CALIBRATION_ADDRESS)
             return self.mp_active
         self.mp_present = True
+        self._read_mp_calibration(mp.CALIBRATION_ADDRESS)
+        return self.activate_motionplus()
+
+    def _read_mp_calibration(self, address: int) -> None:
+        """The M+'s 32 calibration bytes at ``address``, or the nominal ones (said in a note)."""
         blocks = []
-        for a in (mp.CALIBRATION_ADDRESS, mp.CALIBRATION_ADDRESS + 16):
+        for a in (address, address + 16):
             r = self.read_register(a, 16)
             blocks.append(bytes(r.data) if not r.error else b"")
             self.mp_blocks[a] = blocks[-1]
         try:
             self.mp_calibration = mp.parse_calibration(b"".join(blocks))
-            self.mp_calibration_source = f"{mp.CALIBRATION_ADDRESS:#08x}"
+            self.mp_calibration_source = f"{address:#08x}"
         except ValueError as exc:
             self.mp_calibration = mp.NOMINAL_CALIBRATION
-            self.mp_calibration_source = f"nominal (the block at {mp.CALIBRATION_ADDRESS:#08x} is unusable: {exc})"
+            self.mp_calibration_source = f"nominal (the block at {address:#08x} is unusable: {exc})"
             self.notes.append(("mp_calibration", self.mp_calibration_source))
-        return self.activate_motionplus()
 
     def activate_motionplus(self) -> bool:
         """0x55 → 0xA600F0, 0x04 → 0xA600FE, then the active identifier at 0xA400FA."""

@@ -54,6 +54,10 @@ EXT_ID_ADDRESS = 0xA400FA      # the active extension's identifier
 INIT_ADDRESS, INIT_VALUE = 0xA600F0, 0x55
 MODE_ADDRESS, MODE_VALUE = 0xA600FE, 0x04   # 0x04: M+ alone, no pass-through
 CALIBRATION_ADDRESS, CALIBRATION_SIZE = 0xA60020, 32
+#: Once active the M+ answers in the extension's space, its registers (the calibration at
+#: 0x20 among them) at 0xA4 (Dolphin ``MotionPlus.cpp`` ``BusRead``: active, it serves its
+#: register block at ``ACTIVE_DEVICE_ADDR`` 0x52, i.e. 0xA4, and no longer at 0x53 = 0xA6).
+ACTIVE_CALIBRATION_ADDRESS = 0xA40020
 ID_INACTIVE = bytes([0x00, 0x00, 0xA6, 0x20, 0x00, 0x05])
 ID_ACTIVE = bytes([0x00, 0x00, 0xA4, 0x20, 0x04, 0x05])
 BLOCK_SIZE = 6

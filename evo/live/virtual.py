@@ -339,6 +339,9 @@ class VirtualWiimote:
         lo = mp.CALIBRATION_ADDRESS
         if inactive and lo <= address and address + size <= lo + mp.CALIBRATION_SIZE:
             return cal[address - lo:address - lo + size], 0
+        lo = mp.ACTIVE_CALIBRATION_ADDRESS  # active: the same registers at 0xA4
+        if self.mp_plugged and self.mp_active and lo <= address and address + size <= lo + mp.CALIBRATION_SIZE:
+            return cal[address - lo:address - lo + size], 0
         return b"", 8
 
     def _write_register(self, now: float, address: int, data: bytes) -> None:
