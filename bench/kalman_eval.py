@@ -41,7 +41,7 @@ def score(estimator_of, scenarios: Sequence[Scenario]) -> dict[str, float]:
     repairs, const, frames = 0, 0.0, 0
     for sc in scenarios:
         est = estimator_of(sc.geometry)
-        angles = est.run(sc.frames.t, sc.frames.observed)
+        angles = est.run(sc.frames.t, sc.frames.observed, getattr(sc.frames, "gyro", None))  # gyro: None or rates
         raw = raw + error_sums(sc.frames.angles, angles, sc.geometry)
         al = al + aligned_error_sums(sc.frames.angles, angles, sc.geometry)
         repairs += getattr(est, "repairs", 0)

@@ -21,8 +21,17 @@ TOML form (a top-level ``family = "kalman"`` names the family; ``[provenance]`` 
     bias = false              # nine reading-bias states (zero offsets)
     bias_init = 0.4
     bias_walk = 0.01
+    gyro = false              # the MotionPlus rates as 9 more measurements (issue 13)
+    gyro_measurement = [..3 gyro-rate deviations in rad/s, one per sensor..]
+    gyro_bias = false         # nine gyro-bias states
+    gyro_bias_init = 0.02     # rad/s
+    gyro_bias_walk = 0.001    # rad/s per √s
+    calibration = 1.0         # seconds of the calibration pose (start = "calibration")
+    calibration_angle = 0.05  # the start's angle deviation after the calibration pose
 
-Every deviation must be a positive number; errors name the file and the key.
+Every key from ``gyro`` on is optional, and its default is the filter without gyros, so
+every kalman config file written before them loads and means what it meant. Every
+deviation must be a positive number; errors name the file and the key.
 """
 
 from __future__ import annotations
@@ -38,7 +47,7 @@ from evo.tomlfile import dumps_toml, read_toml, write_toml
 FAMILY = "kalman"
 STATES: tuple[str, ...] = ("accelerations", "rates")
 SATURATIONS: tuple[str, ...] = ("onesided", "drop", "keep")
-STARTS: tuple[str, ...] = ("static", "middle")
+STARTS: tuple[str, ...] = ("static", "middle", "calibration")
 MAX_DEVIATION = 1e6
 
 _deviation = Interval(0.0, MAX_DEVIATION, lo_open=True)
@@ -61,6 +70,13 @@ SCHEMA: dict[str, dict[str, Any]] = {
         "bias": (IsBool, False),
         "bias_init": (_deviation, False),
         "bias_walk": (_deviation, False),
+        "gyro": (IsBool, False),
+        "gyro_measurement": (ListOf(_deviation, 3), False),
+        "gyro_bias": (IsBool, False),
+        "gyro_bias_init": (_deviation, False),
+        "gyro_bias_walk": (_deviation, False),
+        "calibration": (Interval(0.0, 60.0, lo_open=True), False),
+        "calibration_angle": (_deviation, False),
     },
 }
 
@@ -80,8 +96,13 @@ class KalmanConfig:
         state: "accelerations" (angles, rates, accelerations) or "rates" (angles, rates).
         iterations: Gauss–Newton iterations of the update (1 is the extended filter).
         saturation: what a reading at 0 or 255 counts does (see evo.estimator.kalman.filter).
-        start: "static" (the climber's static solution of the first frame) or "middle"
-            (the middle of the joint limits).
+        start: "static" (the climber's static solution of the first frame), "middle"
+            (the middle of the joint limits) or "calibration" (the stream starts with
+            ``calibration`` seconds of the arm at rest in
+            :data:`evo.arm.geometry.CALIBRATION_POSE`: those frames give that pose, their
+            gyro rates' mean is each axis's zero offset, subtracted from every later rate,
+            and the filter starts from the pose at the first frame after them; see
+            docs/model.md "Kalman with gyros").
         clamp: keep the angles inside the joint limits.
         candidates: also start each frame's update from the climber's static solution (a
             stream of its own) and keep whichever start ends at the lower cost.
@@ -90,6 +111,14 @@ class KalmanConfig:
         bias: nine more states, one reading bias per sensor axis (a unit's zero offset).
         bias_init: the biases' start deviation (m/s²; ±2 counts uniform is about 0.35).
         bias_walk: the biases' random-walk deviation (m/s² per √s).
+        gyro: use the gyro rates as measurements (a stream without gyros is refused).
+        gyro_measurement: per sensor, the deviation of a gyro rate, rad/s.
+        gyro_bias: nine more states, one gyro bias per sensor axis (what the calibration
+            left, plus the drift).
+        gyro_bias_init, gyro_bias_walk: their start deviation (rad/s) and random walk
+            (rad/s per √s).
+        calibration: seconds of calibration pose at the stream's start (start = "calibration").
+        calibration_angle: the angles' start deviation after the calibration pose (rad).
     """
 
     process: tuple[float, ...] = (338.0, 32.4, 31.1, 44.7, 23.5, 13.7, 13.8)
@@ -107,12 +136,25 @@ class KalmanConfig:
     bias: bool = False
     bias_init: float = 0.4
     bias_walk: float = 0.01
+    gyro: bool = False
+    gyro_measurement: tuple[float, ...] = (0.05, 0.05, 0.05)
+    gyro_bias: bool = False
+    gyro_bias_init: float = 0.02
+    gyro_bias_walk: float = 0.001
+    calibration: float = 1.0
+    calibration_angle: float = 0.05
     provenance: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "process", tuple(float(v) for v in self.process))
         object.__setattr__(self, "measurement", tuple(float(v) for v in self.measurement))
+        object.__setattr__(self, "gyro_measurement", tuple(float(v) for v in self.gyro_measurement))
         check_sections({"kalman": _body(self)}, SCHEMA, "<kalman config>")
+
+    @property
+    def needs_gyro(self) -> bool:
+        """Whether the filter needs a stream with gyro rates."""
+        return self.gyro
 
     @property
     def family(self) -> str:
@@ -147,26 +189,47 @@ class KalmanConfig:
 
     def with_genes(self, genes: dict[str, float]) -> "KalmanConfig":
         """This config with the named deviations of :data:`KALMAN_GENES` replaced."""
-        process, measurement = list(self.process), list(self.measurement)
+        process, measurement, gyro = list(self.process), list(self.measurement), list(self.gyro_measurement)
         scalars: dict[str, float] = {}
         for name, value in genes.items():
             if name.startswith("process_"):
                 process[int(name[len("process_a"):]) - 1] = value
             elif name.startswith("measurement_"):
                 measurement[SENSORS.index(name[len("measurement_"):])] = value
-            elif name in ("init_angle", "init_rate", "init_accel", "bias_init", "bias_walk"):
+            elif name.startswith("gyro_") and name[len("gyro_"):] in SENSORS:
+                gyro[SENSORS.index(name[len("gyro_"):])] = value
+            elif name in ("init_angle", "init_rate", "init_accel", "bias_init", "bias_walk", "gyro_bias_init",
+                          "gyro_bias_walk", "calibration_angle"):
                 scalars[name] = value
             else:
                 raise ConfigError(f"unknown kalman gene {name!r}")
         from dataclasses import replace
-        return replace(self, process=tuple(process), measurement=tuple(measurement), **scalars)
+        return replace(self, process=tuple(process), measurement=tuple(measurement),
+                       gyro_measurement=tuple(gyro), **scalars)
 
 
 def _body(c: KalmanConfig) -> dict[str, Any]:
     return {"process": list(c.process), "measurement": list(c.measurement), "init_angle": c.init_angle,
             "init_rate": c.init_rate, "init_accel": c.init_accel, "state": c.state,
             "iterations": c.iterations, "saturation": c.saturation, "start": c.start, "clamp": c.clamp,
-            "candidates": c.candidates, "candidate_prior": c.candidate_prior, "bias": c.bias, "bias_init": c.bias_init, "bias_walk": c.bias_walk}
+            "candidates": c.candidates, "candidate_prior": c.candidate_prior, "bias": c.bias, "bias_init": c.bias_init,
+            "bias_walk": c.bias_walk, **_gyro_body(c)}
+
+
+#: The keys added for gyros (issue 13) and their defaults.
+GYRO_KEYS: tuple[str, ...] = ("gyro", "gyro_measurement", "gyro_bias", "gyro_bias_init", "gyro_bias_walk",
+                              "calibration", "calibration_angle")
+
+
+def _gyro_body(c: KalmanConfig) -> dict[str, Any]:
+    """The gyro keys, written only when one differs from its default: a config without
+    gyros writes the very file it wrote before them."""
+    body = {k: getattr(c, k) for k in GYRO_KEYS}
+    body["gyro_measurement"] = list(c.gyro_measurement)
+    default = KalmanConfig.__dataclass_fields__
+    if all(getattr(c, k) == default[k].default for k in GYRO_KEYS):
+        return {}
+    return body
 
 
 SENSORS: tuple[str, ...] = ("upper", "fore", "hand")
@@ -177,6 +240,19 @@ KALMAN_GENES: tuple[tuple[str, float, float], ...] = (
     *((f"measurement_{s}", 0.05, 20.0) for s in SENSORS),
     ("init_angle", 0.01, 3.0),
 )
+
+#: The gyro genes (issue 13), in a space only when asked for (:class:`KalmanSpace` ``gyro``).
+KALMAN_GYRO_GENES: tuple[tuple[str, float, float], ...] = (
+    *((f"gyro_{s}", 0.002, 2.0) for s in SENSORS),
+    ("gyro_bias_walk", 1e-5, 0.1),
+)
+
+
+def gyro_config(base: KalmanConfig | None = None) -> KalmanConfig:
+    """The default filter with gyros: ``base`` (default :class:`KalmanConfig`) with the gyro
+    measurement, gyro-bias states and the calibration start (docs/model.md "Kalman with gyros")."""
+    from dataclasses import replace
+    return replace(base or KalmanConfig(), gyro=True, gyro_bias=True, start="calibration")
 
 
 def load_kalman_config(path: Path | str) -> KalmanConfig:

@@ -5,17 +5,27 @@ The start is not left to luck: with ``start = "static"`` the first frame's angle
 climber's static solution (static term and joint limits, nothing else), rates and
 accelerations zero. Feeding a stream one frame at a time gives exactly the angles of one
 batch call: both run the same compiled loop on the same state.
+
+With gyros (issue 13, docs/model.md "Kalman with gyros"): ``gyro = true`` adds each frame's
+nine MotionPlus rates to the measurement (a frame whose rates are NaN uses the readings
+alone; a stream without gyro columns is refused in one line). ``start = "calibration"``
+takes the stream's first ``calibration`` seconds as the arm at rest in
+:data:`~evo.arm.geometry.CALIBRATION_POSE` (the simulator's ``+gyro`` sets begin so): those
+frames give that pose, the mean of their gyro rates is each axis's zero offset (subtracted
+from every later rate), and the filter starts from the pose, with deviation
+``calibration_angle``, at the first frame after them. Everything is causal: a frame's
+estimate depends only on it and earlier frames.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from evo.arm.geometry import DEFAULT_GEOMETRY, ArmGeometry
+from evo.arm.geometry import CALIBRATION_POSE, DEFAULT_GEOMETRY, ArmGeometry
 from evo.arm.sensor import dequantise
 from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
 from evo.estimator.estimator import Estimator
-from evo.estimator.family import stream_frame
+from evo.estimator.family import gyro_rows, require_gyro, stream_frame
 from evo.estimator.kalman.config import KalmanConfig
 from evo.estimator.kalman.filter import M_N, M_REPAIRS, SAT_DROP, SAT_KEEP, SAT_ONESIDED, run_filter
 from evo.estimator.kalman.model import arm_numbers
@@ -50,24 +60,31 @@ class KalmanEstimator:
         self.geometry = geometry.nominal()
         self._nd = 3 if config.state == "accelerations" else 2
         self._arm = arm_numbers(self.geometry)
-        self._q = np.array([*config.process, config.bias_walk], float)
+        self._q = np.array([*config.process, config.bias_walk, config.gyro_bias_walk], float)
         self._nb = 9 if config.bias else 0
-        self._r = np.array(config.measurement, float)
+        self._ngb = 9 if (config.gyro and config.gyro_bias) else 0
+        self._r = np.array([*config.measurement, *config.gyro_measurement], float)
         self._lower = np.array(self.geometry.limits.lower, float)
         self._upper = np.array(self.geometry.limits.upper, float)
         self._static = Estimator(static_config(), self.geometry) if config.start == "static" else None
         # its own stream, for `candidates`: 2π/1024 is fine enough, the update refines it
         self._candidates = Estimator(static_config(CANDIDATE_HALVINGS), self.geometry)
+        self._pose = np.clip(np.array(CALIBRATION_POSE, float), self._lower, self._upper)
         self.reset()
 
     def reset(self) -> None:
         """Forget the stream: the next frame is a first frame."""
-        n = 7 * self._nd + self._nb
+        n = 7 * self._nd + self._nb + self._ngb
         self._x = np.zeros(n)
         self._p = np.zeros((n, n))
         self._mem = np.zeros(3)
         self._last_t: float | None = None
         self._candidates.reset()
+        # the calibration start's memory: its first time, and the gyro sums and counts so far
+        self._t0: float | None = None
+        self._gsum = np.zeros((3, 3))
+        self._gcount = np.zeros((3, 3))
+        self._goffset = np.zeros((3, 3))
 
     @property
     def repairs(self) -> int:
@@ -76,37 +93,74 @@ class KalmanEstimator:
 
     def _start(self, t: float, readings: np.ndarray) -> None:
         c = self.config
-        if self._static is not None:
+        angle_dev = c.init_angle
+        if c.start == "calibration":
+            a, angle_dev = self._pose, c.calibration_angle
+        elif self._static is not None:
             a = self._static.run(np.array([t]), readings.reshape(1, 3, 3))[0]
         else:
             a = 0.5 * (self._lower + self._upper)
         self._x[:7] = np.clip(a, self._lower, self._upper)
-        devs = [c.init_angle, c.init_rate, c.init_accel][: self._nd]
-        self._p[:, :] = np.diag([*np.repeat(np.square(devs), 7), *[c.bias_init ** 2] * self._nb])
+        devs = [angle_dev, c.init_rate, c.init_accel][: self._nd]
+        self._p[:, :] = np.diag([*np.repeat(np.square(devs), 7), *[c.bias_init ** 2] * self._nb,
+                                 *[c.gyro_bias_init ** 2] * self._ngb])
 
-    def _filter(self, t: np.ndarray, readings: np.ndarray) -> np.ndarray:
+    def _calibrate(self, t: np.ndarray, gyro: np.ndarray | None, out: np.ndarray) -> int:
+        """The frames of the calibration pose at the start of t: their angles (the pose) into
+        out, their gyro rates summed; returns how many there were. Frame by frame in both a
+        batch and a stream, so both give the same bits."""
+        if self.config.start != "calibration" or self._mem[M_N] > 0:
+            return 0
+        if self._t0 is None and len(t):
+            self._t0 = float(t[0])
+        k = 0
+        while k < len(t) and t[k] < self._t0 + self.config.calibration:
+            out[k] = self._pose
+            if gyro is not None:
+                seen = np.isfinite(gyro[k])
+                self._gsum += np.where(seen, gyro[k], 0.0)
+                self._gcount += seen
+            k += 1
+        if k < len(t):  # the calibration is over: each axis's mean rate is its zero offset
+            self._goffset = np.where(self._gcount > 0, self._gsum / np.maximum(self._gcount, 1.0), 0.0)
+        return k
+
+    def _filter(self, t: np.ndarray, readings: np.ndarray, gyro: np.ndarray | None) -> np.ndarray:
+        c = self.config
+        if c.gyro:
+            require_gyro(gyro, "this kalman config (gyro = true)")
+        else:
+            gyro = None
+        out = np.empty((len(t), 7))
+        k0 = self._calibrate(t, gyro, out)
+        t, readings = t[k0:], readings[k0:]
         if len(t) and self._mem[M_N] == 0:
             self._start(float(t[0]), readings[0])
-        out = np.empty((len(t), 7))
-        c = self.config
-        if c.candidates:
+        if gyro is None:
+            g, has = np.zeros((len(t), 3, 3)), False
+        else:
+            g, has = np.ascontiguousarray(gyro[k0:] - self._goffset), True
+        if c.candidates and len(t):
             cand = self._candidates.step(float(t[0]), readings[0])[None, :] if len(t) == 1 else \
                 self._candidates.run(t, readings)
         else:
             cand = np.zeros((len(t), 7))
-        run_filter(t, readings, self._x, self._p, self._mem, self._q, self._r, self._nd, c.iterations,
-                   _SAT[c.saturation], SAT_LOW, SAT_HIGH, c.clamp, self._lower, self._upper,
-                   self.geometry.side == "right", self._arm, cand, c.candidates, c.candidate_prior, out)
+        run_filter(t, readings, g, has, self._x, self._p, self._mem, self._q, self._r, self._nd, self._nb,
+                   c.iterations, _SAT[c.saturation], SAT_LOW, SAT_HIGH, c.clamp, self._lower, self._upper,
+                   self.geometry.side == "right", self._arm, cand, c.candidates, c.candidate_prior, out[k0:])
         return out
 
     def step(self, t: float, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
-        """Estimate the pose at time t from this frame's readings (3, 3) in m/s² (gyro: not used yet)."""
+        """Estimate the pose at time t from this frame's readings (3, 3) in m/s² and, with a
+        gyro config, its gyro rates (3, 3) in rad/s (NaN: none this frame)."""
         ts, r = stream_frame(t, readings, self._last_t)
+        g = gyro_rows(gyro, 1)
         self._last_t = float(t)
-        return self._filter(ts, r)[0]
+        return self._filter(ts, r, g)[0]
 
     def run(self, t: np.ndarray, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
-        """Estimate a whole stream from its start: angles (N, 7) for times (N,) and readings (N, 3, 3)."""
+        """Estimate a whole stream from its start: angles (N, 7) for times (N,), readings
+        (N, 3, 3) and, with a gyro config, gyro rates (N, 3, 3) rad/s (NaN rows: gaps)."""
         t = np.ascontiguousarray(t, dtype=float)
         readings = np.ascontiguousarray(readings, dtype=float)
         if readings.shape != (len(t), 3, 3):
@@ -115,7 +169,10 @@ class KalmanEstimator:
             raise ValueError("times and readings must be finite numbers")
         if len(t) > 1 and not np.all(np.diff(t) > 0):
             raise ValueError("frame times must increase")
+        if gyro is not None and np.shape(gyro) != (len(t), 3, 3):
+            raise ValueError(f"gyro rates must have shape ({len(t)}, 3, 3), got {np.shape(gyro)}")
+        g = gyro_rows(gyro, len(t))
         self.reset()
-        out = self._filter(t, readings)
+        out = self._filter(t, readings, g)
         self._last_t = float(t[-1]) if len(t) else None
         return out

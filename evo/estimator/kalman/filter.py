@@ -3,11 +3,18 @@
 An iterated extended Kalman filter (Gauss–Newton form; one iteration is the plain EKF)
 on the seven angles and their rates (``nd = 2``) or rates and accelerations (``nd = 3``),
 state laid out by derivative: x[d·7 + j], optionally followed by nine reading biases (one
-per sensor axis, m/s²: a unit's zero offset) that add to the modelled readings. Process
-model: white noise on the highest derivative, per joint j of deviation ``q[j]`` (a
-discrete Wiener process); the biases walk with ``q[7]``. The measurement is the nine readings through :func:`evo.estimator.kalman.model.readings`
-(the simulator's exact sensor model); its Jacobian by central differences (exact for the
-rates and accelerations, in which the readings are quadratic and linear).
+per sensor axis, m/s²: a unit's zero offset) that add to the modelled readings, then
+optionally nine gyro biases (rad/s; issue 13). Process model: white noise on the highest
+derivative, per joint j of deviation ``q[j]`` (a discrete Wiener process); the reading
+biases walk with ``q[7]``, the gyro biases with ``q[8]``. The measurement is the nine
+readings through :func:`evo.estimator.kalman.model.readings` (the simulator's exact sensor
+model) and, in a frame with gyro rates, the nine rates through
+:func:`evo.estimator.kalman.model.angular_velocities` (18 rows; deviations ``r_dev[0:3]``
+per sensor for the readings, ``r_dev[3:6]`` for the rates; a NaN rate is an unused row).
+A frame without gyro runs the very same 9-row arithmetic as a filter without gyro, so a
+stream without gyros gives the same bits as before gyros existed. The Jacobian is by
+central differences (exact for the rates and accelerations, in which the readings are
+quadratic and linear and the gyro rates linear).
 
 Saturation (a WiiMote axis at 0 or 255 counts): ``SAT_KEEP`` uses the reading as any
 other; ``SAT_DROP`` ignores it; ``SAT_ONESIDED`` ignores it when the prediction is past the
@@ -26,7 +33,7 @@ from collections import namedtuple
 import numpy as np
 
 from evo.estimator.kalman.linalg import cholesky, chol_solve, make_pd
-from evo.estimator.kalman.model import readings
+from evo.estimator.kalman.model import angular_velocities, readings
 
 from evo.jit import jit as _jit  # noqa: E402  (the cache decision is evo.jit's)
 
@@ -37,38 +44,52 @@ EPS_ANGLE = 1e-6
 
 
 @_jit
-def _measure(x, nd, arm, scratch, h):
-    """Readings h (9,) of state x."""
+def _measure(x, nd, nrb, arm, scratch, h3, h):
+    """Readings h[0:9] of state x and, when h has 18 rows, gyro rates h[9:18]; nrb (0 or 9)
+    reading-bias states follow the motion states, then (if the state is longer) 9 gyro biases."""
     a = x[0:7]
     da = x[7:14]
     if nd == 3:
         dda = x[14:21]
     else:
         dda = np.zeros(7)
-    readings(a, da, dda, arm, scratch, h.reshape(3, 3))
+    readings(a, da, dda, arm, scratch, h3)
+    for i in range(3):
+        for c in range(3):
+            h[3 * i + c] = h3[i, c]
     nb = 7 * nd
-    if x.shape[0] > nb:  # per-axis reading biases (zero offsets) follow the motion states
+    if nrb > 0:  # per-axis reading biases (zero offsets) follow the motion states
         for r in range(9):
             h[r] += x[nb + r]
+    if h.shape[0] > 9:
+        angular_velocities(a, da, h3)
+        for i in range(3):
+            for c in range(3):
+                h[9 + 3 * i + c] = h3[i, c]
+        gb = nb + nrb
+        if x.shape[0] > gb:  # per-axis gyro biases
+            for r in range(9):
+                h[9 + r] += x[gb + r]
 
 
 @_jit
-def _jacobian(x, nd, arm, scratch, hj, xs, hp, hm):
-    """Central-difference Jacobian hj (9, n) of the readings at x."""
+def _jacobian(x, nd, nrb, arm, scratch, h3, hj, xs, hp, hm):
+    """Central-difference Jacobian hj (m, n) of the measurement at x."""
     n = x.shape[0]
+    m = hj.shape[0]
     for c in range(n):
         step = EPS_ANGLE if c < 7 else 1e-3 * (1.0 + abs(x[c]))
         xs[:] = x
         xs[c] = x[c] + step
-        _measure(xs, nd, arm, scratch, hp)
+        _measure(xs, nd, nrb, arm, scratch, h3, hp)
         xs[c] = x[c] - step
-        _measure(xs, nd, arm, scratch, hm)
-        for r in range(9):
+        _measure(xs, nd, nrb, arm, scratch, h3, hm)
+        for r in range(m):
             hj[r, c] = (hp[r] - hm[r]) / (2.0 * step)
 
 
 @_jit
-def _predict(x, p, dt, q, nd, f, tmp):
+def _predict(x, p, dt, q, nd, nrb, f, tmp):
     n = x.shape[0]
     for j in range(7):
         if nd == 3:
@@ -104,8 +125,10 @@ def _predict(x, p, dt, q, nd, f, tmp):
             p[j, 7 + j] += s * dt * dt / 2.0
             p[7 + j, j] += s * dt * dt / 2.0
             p[7 + j, 7 + j] += s * dt
-    for i in range(7 * nd, n):  # bias states: a slow random walk of deviation q[7] per √s
+    for i in range(7 * nd, 7 * nd + nrb):  # reading biases: a slow random walk of deviation q[7] per √s
         p[i, i] += q[7] * q[7] * dt
+    for i in range(7 * nd + nrb, n):  # gyro biases: the same with q[8]
+        p[i, i] += q[8] * q[8] * dt
 
 
 @_jit
@@ -124,16 +147,24 @@ def _clamp(x, nd, lower, upper):
 
 
 @_jit
-def _update(xp, xstart, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w, prior_weight):
+def _update(xp, xstart, p, z, zraw, r_dev, nd, nrb, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w,
+            prior_weight):
     """Iterated update from the linearisation point xstart: writes the estimate into xi and
     leaves the last Jacobian (hj), transposed gain (kt) and used rows (use); returns
-    the MAP cost (xi - xp)ᵀ P⁻¹ (xi - xp) + Σ (z - h(xi))² / r² (P's factor in lo_n)."""
+    the MAP cost (xi - xp)ᵀ P⁻¹ (xi - xp) + Σ (z - h(xi))² / r² (P's factor in lo_n).
+    The work set's size m (9: readings; 18: readings and gyro rates) sets the rows used."""
     n = xp.shape[0]
-    lo_n, hj, pht, sm, lo9, kt, xs, hp, hm, h, xi, yv, use, scratch = w  # locals: no tuple access in loops
+    lo_n, hj, pht, sm, lo9, kt, xs, hp, hm, h, xi, yv, use, scratch, h3 = w  # locals: no tuple access in loops
+    m = h.shape[0]
     xi[:] = xstart
     for it in range(iterations):
-        _measure(xi, nd, arm, scratch, h)
-        _jacobian(xi, nd, arm, scratch, hj, xs, hp, hm)
+        _measure(xi, nd, nrb, arm, scratch, h3, h)
+        _jacobian(xi, nd, nrb, arm, scratch, h3, hj, xs, hp, hm)
+        for r in range(9, m):  # a gyro rate is used when the frame has it (NaN: a gap)
+            use[r] = math.isfinite(z[r])
+            if not use[r]:
+                for c in range(n):
+                    hj[r, c] = 0.0
         for r in range(9):
             zi = zraw[r]
             sat_high = zi >= sat_hi
@@ -152,16 +183,16 @@ def _update(xp, xstart, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat
                     hj[r, c] = 0.0
         pht[:, :] = p @ hj.T
         sm[:, :] = hj @ pht
-        for r in range(9):
+        for r in range(m):
             sm[r, r] += r_dev[r // 3] ** 2 if use[r] else 1.0
         if not cholesky(sm, lo9):
-            for r in range(9):
+            for r in range(m):
                 sm[r, r] += 1e-9
             cholesky(sm, lo9)
         kt[:, :] = pht.T
         chol_solve(lo9, kt)  # kt = S⁻¹ H P, the transposed gain
         # innovation of the linearisation at xi: z - h(xi) - H (xp - xi)
-        for r in range(9):
+        for r in range(m):
             y = 0.0
             if use[r]:
                 y = z[r] - h[r]
@@ -170,13 +201,13 @@ def _update(xp, xstart, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat
             yv[r] = y
         for c in range(n):
             acc = 0.0
-            for r in range(9):
+            for r in range(m):
                 acc += kt[r, c] * yv[r]
             xs[c] = xp[c] + acc
         xi[:] = xs
-    _measure(xi, nd, arm, scratch, h)
+    _measure(xi, nd, nrb, arm, scratch, h3, h)
     cost = 0.0
-    for r in range(9):
+    for r in range(m):
         if use[r]:
             e = (z[r] - h[r]) / r_dev[r // 3]
             cost += e * e
@@ -191,43 +222,62 @@ def _update(xp, xstart, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat
 
 
 #: Scratch arrays of one filter call (a namedtuple: numba passes it by reference, and caches it).
-Work = namedtuple("Work", "lo_n hj pht s lo9 kt xs hp hm h xi y use scratch")
+#: m is the measurement's size (9 readings, or 18 with the gyro rates); lo_n is shared.
+Work = namedtuple("Work", "lo_n hj pht s lo9 kt xs hp hm h xi y use scratch h3")
 
 
 @_jit
-def _work(n):
-    return Work(np.zeros((n, n)), np.zeros((9, n)), np.zeros((n, 9)), np.zeros((9, 9)), np.zeros((9, 9)),
-                np.zeros((9, n)), np.zeros(n), np.zeros(9), np.zeros(9), np.zeros(9), np.zeros(n), np.zeros(9),
-                np.zeros(9, dtype=np.bool_), np.zeros((3, 3, 3)))
+def _work(lo_n, m):
+    n = lo_n.shape[0]
+    return Work(lo_n, np.zeros((m, n)), np.zeros((n, m)), np.zeros((m, m)), np.zeros((m, m)),
+                np.zeros((m, n)), np.zeros(n), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(n), np.zeros(m),
+                np.zeros(m, dtype=np.bool_), np.zeros((3, 3, 3)), np.zeros((3, 3)))
 
 
 @_jit
-def run_filter(t, z_all, x, p, mem, q, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi,
+def run_filter(t, z_all, g_all, has_gyro, x, p, mem, q, r_dev, nd, nrb, iterations, sat_mode, sat_lo, sat_hi,
                clamp, lower, upper, mirror, arm, candidates, use_candidates, prior_weight, out):
-    """Filter frames t (N,), readings z_all (N, 3, 3) from state x (n,), covariance p (n, n)
-    and memory mem (last t, frames, repairs); writes angles out (N, 7) and updates x, p, mem.
+    """Filter frames t (N,), readings z_all (N, 3, 3) and, with ``has_gyro``, gyro rates
+    g_all (N, 3, 3; NaN: none) from state x (n,), covariance p (n, n) and memory mem (last t,
+    frames, repairs); writes angles out (N, 7) and updates x, p, mem. ``nrb`` (0 or 9) is the
+    number of reading-bias states; states past them are gyro biases.
     The first frame ever (mem[M_N] == 0) is an update of the given start, without a prediction.
     With ``use_candidates``, each frame's update is also started from candidates[k] (angles;
     rates and accelerations from the prediction) and the start of lower cost is kept: the
     data misfit Σ (z - h)²/r² plus ``prior_weight`` times the prior's (1: the MAP cost)."""
     n = x.shape[0]
-    w = _work(n)
-    lo_n, hj, kt, xi, use = w.lo_n, w.hj, w.kt, w.xi, w.use
+    lo_n = np.zeros((n, n))
+    w9 = _work(lo_n, 9)
+    w18 = _work(lo_n, 18 if has_gyro else 9)
     f = np.zeros((n, n))
     tmp = np.zeros((n, n))
     ikh = np.zeros((n, n))
-    z = np.zeros(9)
+    z9 = np.zeros(9)
+    z18 = np.zeros(18)
     zraw = np.zeros(9)
     xp = np.zeros(n)
     xc = np.zeros(n)
     for k in range(t.shape[0]):
+        gyro_frame = False
+        if has_gyro:
+            for i in range(3):
+                for c in range(3):
+                    v = g_all[k, i, c]
+                    if math.isfinite(v):
+                        gyro_frame = True
+                    # a right arm's rates un-mirrored: x and z negate (the readings' y does)
+                    z18[9 + 3 * i + c] = -v if (mirror and c != 1) else v
+        w = w18 if gyro_frame else w9
+        z = z18 if gyro_frame else z9
+        hj, kt, xi, use = w.hj, w.kt, w.xi, w.use
+        m = hj.shape[0]
         for i in range(3):
             for c in range(3):
                 v = z_all[k, i, c]
                 zraw[3 * i + c] = v
                 z[3 * i + c] = -v if (mirror and c == 1) else v
         if mem[M_N] > 0:
-            _predict(x, p, t[k] - mem[M_T], q, nd, f, tmp)
+            _predict(x, p, t[k] - mem[M_T], q, nd, nrb, f, tmp)
         if make_pd(p, lo_n, 1e-12):
             mem[M_REPAIRS] += 1
             cholesky(p, lo_n)
@@ -236,12 +286,16 @@ def run_filter(t, z_all, x, p, mem, q, r_dev, nd, iterations, sat_mode, sat_lo, 
             xc[:] = xp
             for j in range(7):
                 xc[j] = candidates[k, j]
-            cost_c = _update(xp, xc, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w, prior_weight)
-            cost_p = _update(xp, xp, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w, prior_weight)
+            cost_c = _update(xp, xc, p, z, zraw, r_dev, nd, nrb, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w,
+                             prior_weight)
+            cost_p = _update(xp, xp, p, z, zraw, r_dev, nd, nrb, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w,
+                             prior_weight)
             if cost_c < cost_p:
-                _update(xp, xc, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w, prior_weight)
+                _update(xp, xc, p, z, zraw, r_dev, nd, nrb, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w,
+                        prior_weight)
         else:
-            _update(xp, xp, p, z, zraw, r_dev, nd, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w, prior_weight)
+            _update(xp, xp, p, z, zraw, r_dev, nd, nrb, iterations, sat_mode, sat_lo, sat_hi, mirror, arm, w,
+                    prior_weight)
         # Joseph form with the last linearisation: (I - K H) P (I - K H)ᵀ + K R Kᵀ
         ikh[:, :] = -(kt.T @ hj)
         for i in range(n):
@@ -251,7 +305,7 @@ def run_filter(t, z_all, x, p, mem, q, r_dev, nd, iterations, sat_mode, sat_lo, 
         for i in range(n):
             for j in range(n):
                 acc = 0.0
-                for r in range(9):
+                for r in range(m):
                     if use[r]:
                         acc += kt[r, i] * kt[r, j] * r_dev[r // 3] ** 2
                 p[i, j] += acc

@@ -96,3 +96,40 @@ def readings(a, da, dda, arm, p, out):
     x, y = out[2, 0], out[2, 1]  # W3 = Rz(pi/2): its transpose maps (x, y) to (-y, x)
     out[2, 0] = -y
     out[2, 1] = x
+
+
+# Body-rate sign of each elementary rotation of the printed convention (R = [[c, s], [-s, c]]
+# on the (u, w) pair): Rᵀ dR/dt = s·[e]× dθ. Ry is the right-handed rotation (+1); the printed
+# Rx and Rz are the transposed right-handed ones (-1). Checked against
+# evo.arm.kinematics.sensor_angular_velocity in tests/test_kalman_gyro.py.
+S_X, S_Y, S_Z = -1.0, 1.0, -1.0
+
+
+@_jit
+def _turn_rate(w, k0, k1, u, v, th, axis, sign, dth):
+    """In place: w[k] <- R(th)ᵀ w[k] + sign·e_axis·dth for k in k0..k1-1 (the body rate of a
+    chain grown by one elementary rotation on its right)."""
+    _rot_back(w, k0, k1, u, v, th)
+    for k in range(k0, k1):
+        w[k, axis] += sign * dth
+
+
+@_jit
+def angular_velocities(a, da, out):
+    """Exact body angular velocities out[sensor, xyz] (rad/s, each sensor's own frame) of a
+    nominal left arm with angles a and rates da (7,): what each unit's gyro measures (issue 13).
+
+    For O = R1 R2 … Rk C (C the hand's constant Rz(π/2)), ω = Cᵀ Σ_i (R_{i+1}…R_k)ᵀ s_i e_i dθ_i,
+    accumulated outer to inner: ω <- R_iᵀ ω + s_i e_i dθ_i. The sensors share the chain up
+    to their own joints (shoulder, then elbow, then wrist), as in :func:`readings`."""
+    out[:, :] = 0.0
+    _turn_rate(out, 0, 3, Y_U, Y_W, a[0], 1, S_Y, da[0])
+    _turn_rate(out, 0, 3, X_U, X_W, a[1], 0, S_X, da[1])
+    _turn_rate(out, 0, 3, Y_U, Y_W, a[2] - a[0], 1, S_Y, da[2] - da[0])
+    _turn_rate(out, 1, 3, Z_U, Z_W, a[3], 2, S_Z, da[3])
+    _turn_rate(out, 2, 3, Y_U, Y_W, a[4], 1, S_Y, da[4])
+    _turn_rate(out, 2, 3, Z_U, Z_W, a[5], 2, S_Z, da[5])
+    _turn_rate(out, 2, 3, X_U, X_W, a[6], 0, S_X, da[6])
+    x, y = out[2, 0], out[2, 1]  # Cᵀ = Rz(pi/2)ᵀ maps (x, y) to (-y, x), as for the readings
+    out[2, 0] = -y
+    out[2, 1] = x
