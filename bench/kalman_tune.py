@@ -3,6 +3,10 @@ the log of :data:`evo.estimator.kalman.KALMAN_GENES` on a small training set, th
 the best config (the quick search behind docs/model.md "Kalman family").
 
     python bench/kalman_tune.py --regime fast --out runs/kalman/fast.toml [--maxiter 20] [--seed 1]
+    python bench/kalman_tune.py --gyro --set train-noisy+gyro --regime all --out runs/kalman-gyro/tuned.toml
+
+With ``--gyro`` the base config becomes its gyro form (:func:`evo.estimator.kalman.config.gyro_config`
+unless the base already uses the gyro) and the genes are :data:`KALMAN_GENES_WITH_GYRO`.
 
 Deterministic for a seed (DE's own seed; the scenarios are seeded). Objective:
 ``aligned_positions_mae`` (default) or ``positions_mae``, pooled over the set.
@@ -23,6 +27,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from kalman_eval import kalman, scenarios_of, score  # noqa: E402
 
 from evo.estimator.kalman import KALMAN_GENES, KalmanConfig, load_kalman_config, save_kalman_config  # noqa: E402
+from evo.estimator.kalman.config import KALMAN_GENES_WITH_GYRO, gyro_config  # noqa: E402
+from evo.estimator.kalman.space import _value  # noqa: E402
 
 
 def main() -> None:
@@ -38,6 +44,7 @@ def main() -> None:
     ap.add_argument("--base", help="a kalman config TOML whose structural settings to keep (default: the defaults)")
     ap.add_argument("--set-key", action="append", default=[], metavar="KEY=VALUE",
                     help="a structural setting (state, iterations, saturation, start, clamp)")
+    ap.add_argument("--gyro", action="store_true", help="tune the gyro form: gyro genes too (a +gyro set)")
     ap.add_argument("--out", required=True)
     args = ap.parse_args()
 
@@ -46,9 +53,13 @@ def main() -> None:
         key, _, value = kv.partition("=")
         parsed = {"true": True, "false": False}.get(value, int(value) if value.isdigit() else value)
         base = replace(base, **{key: parsed})
+    genes = KALMAN_GENES
+    if args.gyro:
+        base = base if base.gyro else gyro_config(base)
+        genes = KALMAN_GENES_WITH_GYRO
     scs = scenarios_of(f"{args.set}/{args.regime}", count=args.count, duration=args.duration)
-    names = [g[0] for g in KALMAN_GENES]
-    bounds = [(np.log(lo), np.log(hi)) for _, lo, hi in KALMAN_GENES]
+    names = [g[0] for g in genes]
+    bounds = [(np.log(lo), np.log(hi)) for _, lo, hi in genes]
     calls = [0]
     t0 = time.perf_counter()
 
@@ -61,7 +72,7 @@ def main() -> None:
         return {"aligned": r["aligned"], "raw": r["raw"], "both": r["aligned"] + r["raw"]}[args.objective]
 
     start = base.with_genes({})
-    x0 = np.log([*start.process, *start.measurement, start.init_angle])
+    x0 = np.log([_value(start, n) for n in names])
     x0 = np.clip(x0, [b[0] for b in bounds], [b[1] for b in bounds])
     print(f"start: {objective(x0):.4f} ({args.objective}, {sum(len(s) for s in scs)} frames)", flush=True)
 
@@ -75,6 +86,7 @@ def main() -> None:
     best = replace(best, provenance=(("tuned_by", "bench/kalman_tune.py"), ("regime", args.regime),
                                      ("scenario_set", f"{args.set} {args.count} x {args.duration:g} s"),
                                      ("objective", args.objective), ("seed", str(args.seed)),
+                                     ("maxiter", str(args.maxiter)), ("popsize", str(args.popsize)),
                                      ("evaluations", str(calls[0])),
                                      ("train_raw_mae", f"{r['raw']:.4f}"), ("train_aligned_mae", f"{r['aligned']:.4f}")))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

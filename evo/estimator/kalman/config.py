@@ -24,7 +24,7 @@ TOML form (a top-level ``family = "kalman"`` names the family; ``[provenance]`` 
     gyro = false              # the MotionPlus rates as 9 more measurements (issue 13)
     gyro_measurement = [..3 gyro-rate deviations in rad/s, one per sensor..]
     gyro_bias = false         # nine gyro-bias states
-    gyro_bias_init = 0.02     # rad/s
+    gyro_bias_init = 0.003    # rad/s (what the calibration leaves)
     gyro_bias_walk = 0.001    # rad/s per √s
     calibration = 1.0         # seconds of the calibration pose (start = "calibration")
     calibration_angle = 0.05  # the start's angle deviation after the calibration pose
@@ -139,7 +139,7 @@ class KalmanConfig:
     gyro: bool = False
     gyro_measurement: tuple[float, ...] = (0.05, 0.05, 0.05)
     gyro_bias: bool = False
-    gyro_bias_init: float = 0.02
+    gyro_bias_init: float = 0.003
     gyro_bias_walk: float = 0.001
     calibration: float = 1.0
     calibration_angle: float = 0.05
@@ -245,7 +245,12 @@ KALMAN_GENES: tuple[tuple[str, float, float], ...] = (
 KALMAN_GYRO_GENES: tuple[tuple[str, float, float], ...] = (
     *((f"gyro_{s}", 0.002, 2.0) for s in SENSORS),
     ("gyro_bias_walk", 1e-5, 0.1),
+    ("calibration_angle", 0.005, 1.0),
 )
+#: The gyro form's genes: the deviations but ``init_angle`` (the calibration start has
+#: ``calibration_angle`` instead), then the gyro genes.
+KALMAN_GENES_WITH_GYRO: tuple[tuple[str, float, float], ...] = (
+    *(g for g in KALMAN_GENES if g[0] != "init_angle"), *KALMAN_GYRO_GENES)
 
 
 def gyro_config(base: KalmanConfig | None = None) -> KalmanConfig:

@@ -5,9 +5,9 @@ from __future__ import annotations
 from evo.estimator.family import Family
 from evo.estimator.kalman.config import FAMILY as NAME, KalmanConfig
 from evo.estimator.kalman.estimator import KalmanEstimator
-from evo.estimator.kalman.space import KalmanSpace
+from evo.estimator.kalman.space import KalmanSpace, default_space
 
 FAMILY = Family(name=NAME, config_type=KalmanConfig, load=KalmanConfig.from_dict, dump=KalmanConfig.to_dict,
                 make=lambda config, geometry: KalmanEstimator(config, geometry),
-                space_from_dict=KalmanSpace.from_dict, default_space=KalmanSpace,
+                space_from_dict=KalmanSpace.from_dict, default_space=default_space,
                 summary="an iterated extended Kalman filter on angles, rates and accelerations")

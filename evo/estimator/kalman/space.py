@@ -5,9 +5,18 @@ per sensor, the start's angle deviation); the filter's structure (state, iterati
 saturation, start, clamping) is fixed at :class:`KalmanConfig`'s defaults, chosen by
 measurement (docs/model.md "Kalman family").
 
+With gyros (issue 13): ``KalmanSpace(gyro=True)`` (a space file's ``gyro = true``;
+:func:`default_space` ``(gyro=True)``) adds the gyro genes of
+:data:`~evo.estimator.kalman.config.KALMAN_GYRO_GENES` (the gyro-rate deviation per sensor
+the gyro biases' random walk and the calibration start's angle deviation, in place of
+``init_angle``) and fixes the structure at
+:func:`~evo.estimator.kalman.config.gyro_config` (gyro measurement, gyro-bias states,
+calibration start). Without ``gyro`` the space is exactly the one before gyros.
+
 A space file::
 
     family = "kalman"
+    gyro = true         # optional (default false): the gyro genes and the gyro structure
     [ranges]            # optional: [low, high] per gene name, replacing the default range
     process_a1 = [1.0, 3000.0]
 """
@@ -20,8 +29,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from evo.errors import ConfigError
-from evo.estimator.kalman.config import FAMILY, KALMAN_GENES, SENSORS, KalmanConfig
-from evo.schema import Interval, NumberOrRange
+from evo.estimator.kalman.config import FAMILY, KALMAN_GENES, KALMAN_GENES_WITH_GYRO, KALMAN_GYRO_GENES, SENSORS, KalmanConfig, gyro_config
+from evo.schema import Interval, IsBool, NumberOrRange
 from evo.search.genes import Gene, GeneSpace
 
 _RANGE = NumberOrRange(Interval(0.0, 1e6, lo_open=True))
@@ -32,30 +41,50 @@ def _value(config: KalmanConfig, name: str) -> float:
         return config.process[int(name[len("process_a"):]) - 1]
     if name.startswith("measurement_"):
         return config.measurement[SENSORS.index(name[len("measurement_"):])]
+    if name.startswith("gyro_") and name[len("gyro_"):] in SENSORS:
+        return config.gyro_measurement[SENSORS.index(name[len("gyro_"):])]
     return float(getattr(config, name))
 
 
 @dataclass(frozen=True)
 class KalmanSpace:
-    """The kalman codec: genes, decode, encode, key, the space file, seeds."""
+    """The kalman codec: genes, decode, encode, key, the space file, seeds.
+
+    Attributes:
+        ranges: (gene, low, high) per gene; with ``gyro`` and the default ranges, those of
+            :data:`KALMAN_GENES_WITH_GYRO`.
+        gyro: the gyro form (genes of :data:`KALMAN_GYRO_GENES`, structure of :func:`gyro_config`).
+    """
 
     ranges: tuple[tuple[str, float, float], ...] = KALMAN_GENES
+    gyro: bool = False
     genes: GeneSpace = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        gyro_names = {n for n, _, _ in KALMAN_GYRO_GENES}
+        if self.gyro and tuple(self.ranges) == KALMAN_GENES:
+            object.__setattr__(self, "ranges", KALMAN_GENES_WITH_GYRO)
+        if not self.gyro and any(n in gyro_names for n, _, _ in self.ranges):
+            raise ConfigError("gyro genes belong to a kalman space with gyro = true")
         object.__setattr__(self, "genes", GeneSpace(tuple(Gene(n, "log", lo, hi) for n, lo, hi in self.ranges)))
+
+    @property
+    def base(self) -> KalmanConfig:
+        """The config whose structure (everything but the genes) the space fixes."""
+        return gyro_config() if self.gyro else KalmanConfig()
 
     def decode(self, genome: Sequence[float]) -> KalmanConfig:
         g = self.genes.check_genome(genome)
-        return KalmanConfig().with_genes({n: float(v) for n, v in zip(self.genes.names, g)})
+        return self.base.with_genes({n: float(v) for n, v in zip(self.genes.names, g)})
 
     def encode(self, config: KalmanConfig) -> np.ndarray:
         if not isinstance(config, KalmanConfig):
             raise ConfigError(f"a kalman space encodes kalman configs, got a {type(config).__name__}")
-        base = KalmanConfig()
+        base = self.base
         fixed = replace(config, provenance=()).with_genes({n: _value(base, n) for n in self.genes.names})
         if fixed != base:
-            raise ConfigError("this kalman space fixes the filter's structure at the defaults; "
+            form = "gyro form (gyro_config())" if self.gyro else "defaults"
+            raise ConfigError(f"this kalman space fixes the filter's structure at the {form}; "
                               "the config differs outside the deviations")
         out = []
         for gene in self.genes.genes:
@@ -69,30 +98,45 @@ class KalmanSpace:
         return repr(tuple(float(v) for v in genome))
 
     def seeds(self) -> list[np.ndarray]:
-        """The default config (the first round's medium tuning), when the space holds it."""
+        """The default config (the first round's medium tuning; with gyro, its gyro form),
+        when the space holds it."""
         try:
-            return [self.encode(KalmanConfig())]
+            return [self.encode(self.base)]
         except ConfigError:
             return []
 
     def to_dict(self) -> dict[str, Any]:
-        return {"family": FAMILY, "ranges": {n: [float(lo), float(hi)] for n, lo, hi in self.ranges}}
+        out: dict[str, Any] = {"family": FAMILY}
+        if self.gyro:
+            out["gyro"] = True
+        out["ranges"] = {n: [float(lo), float(hi)] for n, lo, hi in self.ranges}
+        return out
 
     @staticmethod
     def from_dict(data: Any, source: str = "<space>") -> "KalmanSpace":
         if not isinstance(data, dict) or data.get("family") != FAMILY:
             raise ConfigError(f"{source}: family: not a kalman space")
-        unknown = set(data) - {"family", "ranges"}
+        unknown = set(data) - {"family", "gyro", "ranges"}
         if unknown:
-            raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r} (known: family, ranges)")
+            raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r} (known: family, gyro, ranges)")
+        gyro = data.get("gyro", False)
+        msg = IsBool.error(gyro)
+        if msg:
+            raise ConfigError(f"{source}: gyro {msg}")
         given = data.get("ranges", {})
         if not isinstance(given, dict):
             raise ConfigError(f"{source}: [ranges] must be a table")
-        known = {n: (lo, hi) for n, lo, hi in KALMAN_GENES}
+        known = {n: (lo, hi) for n, lo, hi in (KALMAN_GENES_WITH_GYRO if gyro else KALMAN_GENES)}
         for k, v in given.items():
             if k not in known:
                 raise ConfigError(f"{source}: [ranges] unknown gene {k!r} (known: {', '.join(known)})")
             msg = _RANGE.error(v) if isinstance(v, list) else "must be a [low, high] pair"
             if msg:
                 raise ConfigError(f"{source}: [ranges] {k} {msg}")
-        return KalmanSpace(tuple((n, *(float(x) for x in given.get(n, known[n]))) for n in known))
+        return KalmanSpace(tuple((n, *(float(x) for x in given.get(n, known[n]))) for n in known), gyro=gyro)
+
+
+def default_space(gyro: bool = False) -> KalmanSpace:
+    """The kalman family's default search space; ``gyro=True`` for a training set with
+    gyros (a ``+gyro`` set): the gyro genes and the gyro structure (issue 13)."""
+    return KalmanSpace(gyro=gyro)
