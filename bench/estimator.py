@@ -3,6 +3,11 @@ estimator in the same run, with their ratio; of the kalman family's filter (comp
 core, on the same scenario); and of the simulator.
 
     python bench/estimator.py [--duration 60] [--reference-frames 120] [--config TOML] [--kalman TOML]
+        [--kalman-gyro TOML]
+
+The kalman filter also runs with and without its gyro measurement on one stream with gyros
+(the ``+gyro`` form of the same scenario: held-out gyro noise, 1-s calibration lead-in);
+issue 13's target is the gyro form within 30 % of the speed without.
 
 The kernel runs on one core (numba, compiled before timing); the reference runs on the
 first --reference-frames frames of the same scenario (it is slow). Each rate is the best of
@@ -13,12 +18,15 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from evo.estimator import Estimator, EstimatorConfig, load_config
 from evo.estimator.kalman import KalmanConfig, KalmanEstimator, load_kalman_config
+from evo.estimator.kalman.config import gyro_config
 from evo.fitness.scenario import NoiseSpec, ScenarioSpec, simulate
+from evo.fitness.scenarios import HELDOUT_GYRO, with_gyro
 
 
 def best_rate(fn, frames: int, repeats: int) -> float:
@@ -37,6 +45,7 @@ def main() -> None:
     ap.add_argument("--reference-frames", type=int, default=120, help="frames for the reference (default 120)")
     ap.add_argument("--config", help="estimator config TOML (default: the thesis's initial hand-set config)")
     ap.add_argument("--kalman", help="kalman config TOML (default: KalmanConfig())")
+    ap.add_argument("--kalman-gyro", help="kalman gyro config TOML (default: gyro_config() of --kalman)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sim-seconds", type=float, default=30000.0, help="scenario seconds for the simulator rate")
     args = ap.parse_args()
@@ -63,6 +72,16 @@ def main() -> None:
         kn = min(args.reference_frames, len(t))
         kref = best_rate(lambda: kalman_reference.estimate(t[:kn], obs[:kn], kcfg, sc.geometry), kn, 1)
 
+    # the same filter with and without the gyro measurement, on one stream with gyros
+    gcfg = load_kalman_config(args.kalman_gyro) if args.kalman_gyro else gyro_config(kcfg)
+    plain = replace(gcfg, gyro=False, gyro_bias=False)
+    gsc = simulate(with_gyro(spec, HELDOUT_GYRO))
+    gf = gsc.frames
+    kg, kp = KalmanEstimator(gcfg, gsc.geometry), KalmanEstimator(plain, gsc.geometry)
+    kg.run(gf.t[:3], gf.observed[:3], gf.gyro[:3])
+    kg_rate = best_rate(lambda: kg.run(gf.t, gf.observed, gf.gyro), len(gf.t), args.repeats)
+    kp_rate = best_rate(lambda: kp.run(gf.t, gf.observed), len(gf.t), args.repeats)
+
     simulate(ScenarioSpec(duration=1.0))
     sim_rates = {}
     for label, noise in (("8-bit counts only", NoiseSpec()), ("+ idle noise 0.7 counts", NoiseSpec(idle_noise=0.7))):
@@ -80,6 +99,9 @@ def main() -> None:
           f"{kcfg.iterations} iteration(s), one core; {kf_rate / k_rate:.2f} x the kernel)")
     if kref is not None:
         print(f"kalman ref {kref:12,.1f} frames/s   ({kn} frames, plain numpy; ratio {kf_rate / kref:,.0f} x)")
+    print(f"kalman -g  {kp_rate:12,.0f} frames/s   ({len(gf.t)} frames with gyros, the gyro config without its gyro)")
+    print(f"kalman +g  {kg_rate:12,.0f} frames/s   (same stream, gyro measurement"
+          f"{' and gyro biases' if gcfg.gyro_bias else ''}; {kg_rate / kp_rate:.2f} x without)")
     for label, rate in sim_rates.items():
         print(f"simulator  {rate:12,.0f} frames/s   ({s_frames} frames, {label})")
 

@@ -244,7 +244,6 @@ KALMAN_GENES: tuple[tuple[str, float, float], ...] = (
 #: The gyro genes (issue 13), in a space only when asked for (:class:`KalmanSpace` ``gyro``).
 KALMAN_GYRO_GENES: tuple[tuple[str, float, float], ...] = (
     *((f"gyro_{s}", 0.002, 2.0) for s in SENSORS),
-    ("gyro_bias_walk", 1e-5, 0.1),
     ("calibration_angle", 0.005, 1.0),
 )
 #: The gyro form's genes: the deviations but ``init_angle`` (the calibration start has
@@ -255,9 +254,11 @@ KALMAN_GENES_WITH_GYRO: tuple[tuple[str, float, float], ...] = (
 
 def gyro_config(base: KalmanConfig | None = None) -> KalmanConfig:
     """The default filter with gyros: ``base`` (default :class:`KalmanConfig`) with the gyro
-    measurement, gyro-bias states and the calibration start (docs/model.md "Kalman with gyros")."""
+    measurement and the calibration start, without gyro-bias states (the calibration takes
+    the zero offsets; the bias states cost 30 % of the speed and measured no better:
+    docs/model.md "Kalman with gyros")."""
     from dataclasses import replace
-    return replace(base or KalmanConfig(), gyro=True, gyro_bias=True, start="calibration")
+    return replace(base or KalmanConfig(), gyro=True, gyro_bias=False, start="calibration")
 
 
 def load_kalman_config(path: Path | str) -> KalmanConfig:

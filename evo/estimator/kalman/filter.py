@@ -44,9 +44,10 @@ EPS_ANGLE = 1e-6
 
 
 @_jit
-def _measure(x, nd, nrb, arm, scratch, h3, h):
-    """Readings h[0:9] of state x and, when h has 18 rows, gyro rates h[9:18]; nrb (0 or 9)
-    reading-bias states follow the motion states, then (if the state is longer) 9 gyro biases."""
+def _measure(x, nd, nrb, arm, scratch, h3, h, with_rates=True):
+    """Readings h[0:9] of state x and, when h has 18 rows (and ``with_rates``), gyro rates
+    h[9:18]; nrb (0 or 9) reading-bias states follow the motion states, then (if the state
+    is longer) 9 gyro biases."""
     a = x[0:7]
     da = x[7:14]
     if nd == 3:
@@ -61,7 +62,7 @@ def _measure(x, nd, nrb, arm, scratch, h3, h):
     if nrb > 0:  # per-axis reading biases (zero offsets) follow the motion states
         for r in range(9):
             h[r] += x[nb + r]
-    if h.shape[0] > 9:
+    if h.shape[0] > 9 and with_rates:
         angular_velocities(a, da, h3)
         for i in range(3):
             for c in range(3):
@@ -77,15 +78,26 @@ def _jacobian(x, nd, nrb, arm, scratch, h3, hj, xs, hp, hm):
     """Central-difference Jacobian hj (m, n) of the measurement at x."""
     n = x.shape[0]
     m = hj.shape[0]
+    gb = 7 * nd + nrb
     for c in range(n):
+        if c >= gb:  # a gyro bias adds to its own rate and to nothing else: the column is exact
+            for r in range(m):
+                hj[r, c] = 0.0
+            if m > 9:
+                hj[9 + c - gb, c] = 1.0
+            continue
         step = EPS_ANGLE if c < 7 else 1e-3 * (1.0 + abs(x[c]))
+        rates = c < 14  # the gyro rates depend on the angles and rates alone
         xs[:] = x
         xs[c] = x[c] + step
-        _measure(xs, nd, nrb, arm, scratch, h3, hp)
+        _measure(xs, nd, nrb, arm, scratch, h3, hp, rates)
         xs[c] = x[c] - step
-        _measure(xs, nd, nrb, arm, scratch, h3, hm)
-        for r in range(m):
+        _measure(xs, nd, nrb, arm, scratch, h3, hm, rates)
+        for r in range(m if rates else 9):
             hj[r, c] = (hp[r] - hm[r]) / (2.0 * step)
+        if not rates:
+            for r in range(9, m):
+                hj[r, c] = 0.0
 
 
 @_jit

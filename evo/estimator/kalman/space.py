@@ -8,10 +8,10 @@ measurement (docs/model.md "Kalman family").
 With gyros (issue 13): ``KalmanSpace(gyro=True)`` (a space file's ``gyro = true``;
 :func:`default_space` ``(gyro=True)``) adds the gyro genes of
 :data:`~evo.estimator.kalman.config.KALMAN_GYRO_GENES` (the gyro-rate deviation per sensor
-the gyro biases' random walk and the calibration start's angle deviation, in place of
-``init_angle``) and fixes the structure at
-:func:`~evo.estimator.kalman.config.gyro_config` (gyro measurement, gyro-bias states,
-calibration start). Without ``gyro`` the space is exactly the one before gyros.
+and the calibration start's angle deviation, in place of ``init_angle``) and fixes the
+structure at :func:`~evo.estimator.kalman.config.gyro_config` (gyro measurement,
+calibration start, no gyro-bias states). Without ``gyro`` the space is exactly the one
+before gyros.
 
 A space file::
 
