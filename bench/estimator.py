@@ -1,12 +1,13 @@
 """Benchmark: frames per second of the compiled estimator kernel and of the reference
-estimator in the same run, with their ratio; of the kalman family's filter (compiled, one
-core, on the same scenario); and of the simulator.
+estimator in the same run, with their ratio; of the kernel with the gyro term against the
+same config without it, on one stream with MotionPlus rates (issue 13: within 30 %); of the
+kalman family's filter (compiled, one core, on the same scenario); and of the simulator.
 
     python bench/estimator.py [--duration 60] [--reference-frames 120] [--config TOML] [--kalman TOML]
         [--kalman-gyro TOML]
 
 The kalman filter also runs with and without its gyro measurement on one stream with gyros
-(the ``+gyro`` form of the same scenario: held-out gyro noise, 1-s calibration lead-in);
+(the climber's gyro stream: the scenario with training gyro noise and a 1-s calibration lead-in);
 issue 13's target is the gyro form within 30 % of the speed without.
 
 The kernel runs on one core (numba, compiled before timing); the reference runs on the
@@ -24,9 +25,10 @@ import numpy as np
 
 from evo.estimator import Estimator, EstimatorConfig, load_config
 from evo.estimator.kalman import KalmanConfig, KalmanEstimator, load_kalman_config
+from evo.arm.geometry import CALIBRATION_POSE
 from evo.estimator.kalman.config import gyro_config
-from evo.fitness.scenario import NoiseSpec, ScenarioSpec, simulate
-from evo.fitness.scenarios import HELDOUT_GYRO, with_gyro
+from evo.estimator.space import HANDSET_GYRO
+from evo.fitness.scenario import GyroSpec, NoiseSpec, ScenarioSpec, simulate
 
 
 def best_rate(fn, frames: int, repeats: int) -> float:
@@ -62,6 +64,15 @@ def main() -> None:
     r_rate = best_rate(lambda: ref.run(t[:n], obs[:n]), n, 1)
     same = np.abs(ref.run(t[:n], obs[:n]) - kernel.run(t[:n], obs[:n])).max()
 
+    # the gyro term: the same config from the calibration pose, with and without the term
+    gsc = simulate(replace(spec, gyro=GyroSpec(zero_offset=1.0, noise=0.3, drift=0.02), calibration=1.0))
+    gt, gobs, gyro = gsc.frames.t, gsc.frames.observed, gsc.frames.gyro
+    cal = replace(config, climber=replace(config.climber, start_pose=CALIBRATION_POSE), gyro_calibration=1.0)
+    g_off, g_on = Estimator(cal, gsc.geometry), Estimator(replace(cal, gyro=HANDSET_GYRO), gsc.geometry)
+    g_on.run(gt[:3], gobs[:3], gyro[:3])
+    off_rate = best_rate(lambda: g_off.run(gt, gobs, gyro), len(gt), args.repeats)
+    on_rate = best_rate(lambda: g_on.run(gt, gobs, gyro), len(gt), args.repeats)
+
     kcfg = load_kalman_config(args.kalman) if args.kalman else KalmanConfig()
     kf = KalmanEstimator(kcfg, sc.geometry)
     kf.run(t[:3], obs[:3])  # compile (or load the cache) before timing
@@ -75,8 +86,7 @@ def main() -> None:
     # the same filter with and without the gyro measurement, on one stream with gyros
     gcfg = load_kalman_config(args.kalman_gyro) if args.kalman_gyro else gyro_config(kcfg)
     plain = replace(gcfg, gyro=False, gyro_bias=False)
-    gsc = simulate(with_gyro(spec, HELDOUT_GYRO))
-    gf = gsc.frames
+    gf = gsc.frames  # the gyro term's stream
     kg, kp = KalmanEstimator(gcfg, gsc.geometry), KalmanEstimator(plain, gsc.geometry)
     kg.run(gf.t[:3], gf.observed[:3], gf.gyro[:3])
     kg_rate = best_rate(lambda: kg.run(gf.t, gf.observed, gf.gyro), len(gf.t), args.repeats)
@@ -95,6 +105,8 @@ def main() -> None:
     print(f"kernel     {k_rate:12,.0f} frames/s   ({len(t)} frames, {args.regime}, one core)")
     print(f"reference  {r_rate:12,.1f} frames/s   ({n} frames)")
     print(f"ratio      {k_rate / r_rate:12,.0f} x      (largest angle difference on the shared frames: {same:.1e} rad)")
+    print(f"gyro term  {on_rate:12,.0f} frames/s   (the same config without it: {off_rate:,.0f}; "
+          f"{on_rate / off_rate:.2f} x)")
     print(f"kalman     {kf_rate:12,.0f} frames/s   ({len(t)} frames, {kcfg.state} state, "
           f"{kcfg.iterations} iteration(s), one core; {kf_rate / k_rate:.2f} x the kernel)")
     if kref is not None:

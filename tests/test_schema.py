@@ -48,7 +48,7 @@ def test_every_constraint_generates_values_it_refuses():
 @pytest.mark.parametrize("section, key, bad", [
     (s, k, bad) for s, keys in SCHEMA.items() for k, c in keys.items() for bad in c.invalid_examples()])
 def test_config_files(section, key, bad):
-    data = to_dict(EstimatorConfig())
+    data = to_dict(EstimatorConfig().with_term("gyro", weight=1.0))  # [gyro] is written when on
     data[section][key] = bad
     refuses(lambda: from_dict(data, "cfg.toml"), bad, "cfg.toml", f"[{section}] {key}")
 
@@ -56,7 +56,7 @@ def test_config_files(section, key, bad):
 @pytest.mark.parametrize("section, key, bad", [
     (s, k, bad) for s, keys in SPACE_SCHEMA.items() for k, (c, _) in keys.items() for bad in c.invalid_examples()])
 def test_space_files(section, key, bad):
-    data = copy.deepcopy(DEFAULT_SPACE.to_dict())
+    data = copy.deepcopy(ClimberSpace(gyro=True).to_dict())  # [gyro] is written for a gyro space
     if section == "exponents" and key == "choices":
         data["exponents"] = {}
     if section == "components" and key != "search":
