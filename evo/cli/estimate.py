@@ -9,7 +9,8 @@ import pandas as pd
 from evo.cli.common import (
     add_geometry_args, check_not_an_input, check_output, geometry_from_args, read_config, write_angles,
 )
-from evo.estimator import BASELINES, make_estimator
+from evo.estimator import BASELINES
+from evo.estimator.registry import estimate_frames
 from evo.fitness.frames import read_frames
 from evo.fitness.metrics import metrics_table
 
@@ -37,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     frames = read_frames(args.frames)
     geometry = geometry_from_args(args)
     target = read_config(args.config) if args.config else args.baseline
-    est = make_estimator(target, geometry).run(frames.t, frames.observed)
+    est = estimate_frames(target, frames, geometry)  # passes the gyro columns when the file has them
     df = write_angles(frames.t, est, out)
     print(f"wrote {len(df)} estimated frames to {out}")
     if frames.angles is not None:
