@@ -89,6 +89,20 @@ def test_streaming_equals_batch_and_is_causal_with_gyro_and_gaps(scenario):
     assert np.array_equal(again[:150], batch[:150]) and not np.array_equal(again[150:], batch[150:])
 
 
+@pytest.mark.parametrize("changes", [
+    {"candidates": True, "bias": True, "gyro_bias": True},
+    {"state": "rates", "iterations": 1, "start": "middle", "gyro_bias": True},
+])
+def test_gyro_variants_stream_as_they_batch(scenario, changes):
+    f = scenario.frames
+    t, obs, g = f.t[:80], f.observed[:80], f.gyro[:80]
+    k = KalmanEstimator(replace(gyro_config(), **changes), scenario.geometry)
+    batch = k.run(t, obs, g)
+    k.reset()
+    assert np.array_equal(batch, np.array([k.step(a, b, c) for a, b, c in zip(t, obs, g)]))
+    assert np.isfinite(batch).all() and k.repairs == 0
+
+
 def test_right_arm_is_the_mirrored_left_arm_with_gyro(scenario):
     f = scenario.frames
     obs, g = mirrored(f.observed, f.gyro)
