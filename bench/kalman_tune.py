@@ -55,7 +55,8 @@ def main() -> None:
         base = replace(base, **{key: parsed})
     genes = KALMAN_GENES
     if args.gyro:
-        base = base if base.gyro else gyro_config(base)
+        # the calibration start does not use init_angle: the default keeps the result in the gyro space
+        base = replace(base if base.gyro else gyro_config(base), init_angle=KalmanConfig().init_angle)
         genes = KALMAN_GENES_WITH_GYRO
     scs = scenarios_of(f"{args.set}/{args.regime}", count=args.count, duration=args.duration)
     names = [g[0] for g in genes]

@@ -255,10 +255,12 @@ KALMAN_GENES_WITH_GYRO: tuple[tuple[str, float, float], ...] = (
 def gyro_config(base: KalmanConfig | None = None) -> KalmanConfig:
     """The default filter with gyros: ``base`` (default :class:`KalmanConfig`) with the gyro
     measurement and the calibration start, without gyro-bias states (the calibration takes
-    the zero offsets; the bias states cost 30 % of the speed and measured no better:
-    docs/model.md "Kalman with gyros")."""
+    the zero offsets; the bias states cost 30 % of the speed and measured no better) and
+    without clamping into the joint limits (the mocap clips' arms leave the model's limits;
+    with gyros the filter follows them: 0.027 m against 0.112 m clamped, the same on the
+    simulated sets). Measurements: docs/model.md "Kalman with gyros"."""
     from dataclasses import replace
-    return replace(base or KalmanConfig(), gyro=True, gyro_bias=False, start="calibration")
+    return replace(base or KalmanConfig(), gyro=True, gyro_bias=False, start="calibration", clamp=False)
 
 
 def load_kalman_config(path: Path | str) -> KalmanConfig:
