@@ -207,3 +207,19 @@ def test_gyro_genes_only_in_a_gyro_space():
         gyro.encode(KalmanConfig())
     tuned = load_kalman_config(ROOT / "runs" / "kalman-gyro" / "tuned.toml")
     assert gyro.decode(gyro.encode(tuned)) == tuned.without_provenance()
+
+
+def test_estimate_runs_a_gyro_config_on_a_gyro_file_and_refuses_one_without(tmp_path, capsys):
+    from evo.cli import main
+    from evo.estimator.kalman import save_kalman_config
+    cfg = tmp_path / "g.toml"
+    save_kalman_config(gyro_config(), cfg)
+    plain, gyro = tmp_path / "plain.csv", tmp_path / "gyro.csv"
+    assert main(["simulate", "--duration", "3", "-o", str(plain)]) == 0
+    assert main(["simulate", "--duration", "3", "--gyro", "--calibration", "1", "-o", str(gyro)]) == 0
+    assert main(["estimate", str(gyro), "--config", str(cfg), "-o", str(tmp_path / "e.csv")]) == 0
+    capsys.readouterr()
+    assert main(["estimate", str(plain), "--config", str(cfg), "-o", str(tmp_path / "refused.csv")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no gyro columns" in err
+    assert not (tmp_path / "refused.csv").exists()

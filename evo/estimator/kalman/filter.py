@@ -23,6 +23,9 @@ Joint limits: angles are clamped into the limits and rates/accelerations pointin
 them zeroed. The covariance update is Joseph's form, symmetrised; when a Cholesky
 factorisation shows it is not positive definite, a growing multiple of the identity is
 added until it is (a "repair", counted); a non-finite state restarts from the prediction.
+
+(Over 300 lines: the compiled loop and the helpers it calls per frame, kept in one module so
+the hot path reads, and is compiled and cached, as one piece.)
 """
 
 from __future__ import annotations
