@@ -3,7 +3,7 @@ the log of :data:`evo.estimator.kalman.KALMAN_GENES` on a small training set, th
 the best config (the quick search behind docs/model.md "Kalman family").
 
     python bench/kalman_tune.py --regime fast --out runs/kalman/fast.toml [--maxiter 20] [--seed 1]
-    python bench/kalman_tune.py --gyro --set train-noisy+gyro --regime all --out runs/kalman-gyro/tuned.toml
+    python bench/kalman_tune.py --gyro --set train-noisy+gyro --regime all --out runs/kalman-gyro/kalman-gyro.toml
 
 With ``--gyro`` the base config becomes its gyro form (:func:`evo.estimator.kalman.config.gyro_config`
 unless the base already uses the gyro) and the genes are :data:`KALMAN_GENES_WITH_GYRO`.

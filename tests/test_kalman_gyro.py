@@ -153,7 +153,7 @@ def test_gyro_makes_the_heading_observable_and_bounded_over_60_s():
                      HELDOUT_GYRO)
     sc = spec.simulate()
     f = sc.frames
-    cfg = load_kalman_config(ROOT / "runs" / "kalman-gyro" / "tuned.toml")
+    cfg = load_kalman_config(ROOT / "runs" / "kalman-gyro" / "kalman-gyro.toml")
     without = replace(cfg, gyro=False, gyro_bias=False)
     est = KalmanEstimator(cfg, sc.geometry).run(f.t, f.observed, f.gyro)
     est0 = KalmanEstimator(without, sc.geometry).run(f.t, f.observed, f.gyro)
@@ -205,7 +205,7 @@ def test_gyro_genes_only_in_a_gyro_space():
         KalmanSpace.from_dict({"family": "kalman", "gyro": "yes"}, "s.toml")
     with pytest.raises(ConfigError, match="gyro form"):
         gyro.encode(KalmanConfig())
-    tuned = load_kalman_config(ROOT / "runs" / "kalman-gyro" / "tuned.toml")
+    tuned = load_kalman_config(ROOT / "runs" / "kalman-gyro" / "kalman-gyro.toml")
     assert gyro.decode(gyro.encode(tuned)) == tuned.without_provenance()
 
 

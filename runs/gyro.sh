@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# The gyro runs of issue 13: one climber run per regime on train-noisy+gyro (the held-out
+# noise model, a MotionPlus on each unit with the held-out gyro noise, a 1-s calibration
+# lead-in), the default gyro space (ClimberSpace(gyro=True)), 2 workers each, one after
+# another. Appends the commands and wall times to runs/RUNS.md and exports each best config.
+set -u
+cd "$(dirname "$0")/.."
+PY=${PYTHON:-python}
+MD=runs/RUNS.md
+COMMON="--population 32 --seed 1 --n-jobs 2 --backend loky --objective positions_mae --scenarios train-noisy+gyro --scenarios-count 3 --scenario-duration 60 --stagnation 15 --generations 40 --time-budget 600 --quiet"
+{
+  echo
+  echo "## Gyro runs (issue 13)"
+  echo
+  echo "Written by runs/gyro.sh (started $(date -u +%Y-%m-%dT%H:%M:%SZ) on $(nproc) cores, git $(git rev-parse --short HEAD))."
+  echo
+  echo "| run | command | wall time (s) | exit | generations | evaluations | best positions_mae (m) |"
+  echo "|---|---|---|---|---|---|---|"
+} >> "$MD"
+for regime in ${REGIMES:-slow fast medium}; do
+  name=gyro-$regime
+  cmd="$PY -m evo.cli evolve --name $name --runs-dir runs $COMMON --regime $regime"
+  t0=$(date +%s.%N)
+  $cmd > "runs/$name.log" 2>&1
+  rc=$?
+  t1=$(date +%s.%N)
+  wall=$(printf '%.0f' "$(echo "$t1 - $t0" | bc)")
+  stats=$(tail -n 1 "runs/$name/history.csv" 2>/dev/null | awk -F, '{print $1 " | " $2 " | " $8}')
+  echo "| $name | \`evo evolve --name $name $COMMON --regime $regime\` | $wall | $rc | ${stats:-none} |" >> "$MD"
+  $PY -m evo.cli export "runs/$name" -o "runs/$name/best_export.toml" >> "runs/$name.log" 2>&1
+done
+echo >> "$MD"
+echo "Finished $(date -u +%Y-%m-%dT%H:%M:%SZ)." >> "$MD"
