@@ -282,3 +282,18 @@ def test_the_running_mean_of_the_drift_figure():
     assert np.array_equal(dr.running_mean(t, np.full(20, 7.0), 3.0), np.full(20, 7.0))
     short = dr.running_mean(t[:4], y[:4], 100.0)  # a window longer than the stream: the stream's mean
     assert short.shape == (4,) and np.allclose(short[1:3], [1.0, 2.0])
+
+
+def test_the_drift_figure_draws_every_contender_that_needs_gyros():
+    import pandas as pd
+    from evo.report.figures import drift_names
+    rows = []
+    for s in ("heldout", "heldout+gyro"):
+        for i, name in enumerate(["zeros", "gravity", "h1", "h2", "h3", "h4", "e1", "e2"]):
+            kind = "baseline" if name in ("zeros", "gravity") else ("handset" if name[0] == "h" else "evolved")
+            rows.append({"set": s, "regime": "slow", "contender": name, "kind": kind, "score": 0.5 - 0.01 * i})
+        for name in ("g1", "g2"):  # n/a without gyros
+            rows.append({"set": s, "regime": "slow", "contender": name, "kind": "evolved",
+                         "score": 0.05 if s.endswith("+gyro") else float("nan")})
+    names = drift_names(pd.DataFrame(rows), "heldout+gyro")
+    assert names == ["gravity", "e2", "e1", "h4", "g1", "g2"]

@@ -246,10 +246,24 @@ def plot_end_cdfs(errors: Mapping[str, Errors], kinds: Mapping[str, str], where:
 
 # ---------------------------------------------------------------- heading drift
 
-def drift_names(table: pd.DataFrame, set_name: str) -> list[str]:
-    """Who the heading-drift figure draws: :func:`pick_for_distributions` of every regime of the set, pooled."""
-    regimes = dict.fromkeys(table.loc[table["set"] == set_name, "regime"])
-    return list(dict.fromkeys(n for r in regimes for n in pick_for_distributions(table, (set_name, r))))
+def drift_names(table: pd.DataFrame, set_name: str, others: int = 3, limit: int = 10) -> list[str]:
+    """Who the heading-drift figure draws: the gravity baseline, the ``others`` contenders that
+    do not need gyros with the lowest mean score on the set, and every contender that needs
+    them (n/a on the set's twin without gyros: the ones the figure is about), up to ``limit``."""
+    from evo.fitness.scenarios import split_set
+
+    t = table[(table["set"] == set_name) & table["score"].notna()]
+    base, gyro = split_set(set_name)
+    twin = table[(table["set"] == base) & table["score"].notna()]
+    needs_gyro = set(t["contender"]) - set(twin["contender"]) if gyro and len(twin) else set()
+    order = list(dict.fromkeys(t["contender"]))
+    plain = t[~t["contender"].isin(needs_gyro) & (t["kind"] != "baseline")]
+    best = list(plain.groupby("contender", sort=False)["score"].mean().sort_values(kind="stable").index[:others])
+    names = [n for n in order if n == "gravity"] + best + [n for n in order if n in needs_gyro]
+    if not needs_gyro:  # no twin to tell them apart: the distribution figures' choice, per regime
+        regimes = dict.fromkeys(t["regime"])
+        names = [n for r in regimes for n in pick_for_distributions(table, (set_name, r))]
+    return list(dict.fromkeys(names))[:limit]
 
 
 def plot_heading_drift(traces: Mapping[str, Mapping[str, HeadingError]], kinds: Mapping[str, str],
