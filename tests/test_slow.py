@@ -12,7 +12,7 @@ import pytest
 from evo.estimator import Estimator, load_config
 from evo.estimator.kalman import KalmanConfig, KalmanEstimator
 from evo.estimator.kalman import reference as kalman_reference
-from evo.fitness.scenario import NoiseSpec, ScenarioSpec, simulate
+from evo.fitness.scenario import GyroSpec, NoiseSpec, ScenarioSpec, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 EXPORTS = sorted((ROOT / "runs").glob("*/best_export.toml"))
@@ -22,16 +22,20 @@ EXPORTS = sorted((ROOT / "runs").glob("*/best_export.toml"))
 @pytest.mark.parametrize("path", EXPORTS, ids=[p.parent.name for p in EXPORTS])
 def test_kernel_equals_reference_for_evolved_configs(path):
     config = load_config(path)
-    sc = simulate(ScenarioSpec(seed=77, regime="all", duration=12.0, jitter=0.1,
-                               noise=NoiseSpec(idle_noise=1.0, zero_offset=2.0, mount_tilt=0.03)))
-    t, obs = sc.frames.t, sc.frames.observed
+    # with gyros and a calibration lead-in, so the gyro runs' exports (which need them) are checked too;
+    # an export without a gyro term ignores the rates
+    sc = simulate(ScenarioSpec(seed=77, regime="all", duration=12.0, jitter=0.1, calibration=1.0,
+                               noise=NoiseSpec(idle_noise=1.0, zero_offset=2.0, mount_tilt=0.03),
+                               gyro=GyroSpec(zero_offset=2.0, noise=0.5, drift=0.05)))
+    t, obs, gyro = sc.frames.t, sc.frames.observed, sc.frames.gyro
     if isinstance(config, KalmanConfig):
         # the filter is chaotic over long streams: compiled and plain agree to rounding at the start
-        fast = KalmanEstimator(config, sc.geometry).run(t[:20], obs[:20])
-        assert np.abs(fast - kalman_reference.estimate(t[:20], obs[:20], config, sc.geometry)).max() <= 1e-6
+        fast = KalmanEstimator(config, sc.geometry).run(t[:60], obs[:60], gyro[:60])
+        ref = kalman_reference.estimate(t[:60], obs[:60], config, sc.geometry, gyro[:60])
+        assert np.abs(fast - ref).max() <= 1e-6
         return
-    fast = Estimator(config, sc.geometry).run(t, obs)
-    ref = Estimator(config, sc.geometry, backend="reference").run(t, obs)
+    fast = Estimator(config, sc.geometry).run(t, obs, gyro)
+    ref = Estimator(config, sc.geometry, backend="reference").run(t, obs, gyro)
     assert np.abs(fast - ref).max() <= 1e-6
 
 
