@@ -12,6 +12,7 @@ from evo.live.driver import Wiimote, check_roles, find_wiimotes, require_wiimote
 from evo.live.errors import DeviceError
 from evo.live.frames import device_readings
 from evo.live.virtual import SimClock, VirtualHid, VirtualSettings, VirtualWiimote
+from live_helpers import drain  # tests/ is on the path (conftest)
 
 SPEC = ScenarioSpec(seed=5, regime="slow", duration=6.0, noise=NoiseSpec(quantise=False))
 
@@ -25,17 +26,6 @@ def opened(dev, role="fore"):
     w = Wiimote(dev, dev.path, role, clock=dev.clock.now)
     w.open()
     return w
-
-
-def drain(w, until):
-    out = []
-    clock = w.device.clock
-    while clock.now() < until:
-        while (s := w.poll(0)) is not None or w.last_kind != "none":
-            if s is not None:
-                out.append(s)
-        clock.sleep(0.001)
-    return out
 
 
 def test_open_lights_role_led_and_starts_reporting():

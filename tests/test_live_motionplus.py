@@ -24,6 +24,7 @@ from evo.live.recorder import connect, record, session_meta
 from evo.live.session import SessionWriter, read_session
 from evo.live.truth import truth_of_spec
 from evo.live.virtual import SimClock, VirtualSettings, VirtualWiimote, render_gyro
+from live_helpers import drain  # tests/ is on the path (conftest)
 
 # noise-free, quantised gyros with the 1 s calibration lead-in: counts are a function of the motion
 SPEC = ScenarioSpec(seed=3, regime="fast", duration=4.0, noise=NoiseSpec(quantise=False),
@@ -156,16 +157,6 @@ def test_double_gyro_bytes_decode_back_to_the_scenario_counts(side, mount):
         assert (back == frames.gyro_counts[:, k]).all()
         assert (np.array([d.slow for d in decoded]) == frames.gyro_slow[:, k]).all()
     assert not frames.gyro_slow.all()  # the fast regime reaches the fast range somewhere
-
-
-def drain(w: Wiimote, until: float) -> list:
-    out, clock = [], w.device.clock
-    while clock.now() < until:
-        while (s := w.poll(0)) is not None or w.last_kind != "none":
-            if s is not None:
-                out.append(s)
-        clock.sleep(0.001)
-    return out
 
 
 def gyro_unit(role="fore", side="left", mount="along", spec=None, **settings):
