@@ -19,7 +19,7 @@ from evo.fitness.fitness import Fitness, FitnessResult, Objective, score_estimat
 from evo.fitness.aligned import ALIGNED_QUANTITIES, ALIGNED_UNITS, AlignedSums, aligned_error_sums
 from evo.fitness.metrics import QUANTITIES, UNITS, ErrorSums, error_sums
 from evo.fitness.scenario import REGIMES
-from evo.fitness.scenarios import SETS, scenario_set, known_set, split_set
+from evo.fitness.scenarios import SETS, check_set, scenario_set, split_set
 from evo.report.drift import heading_drift, heading_error
 
 
@@ -174,9 +174,7 @@ def run_mocap(args: argparse.Namespace, estimators: dict[str, object], objective
 
 def run(args: argparse.Namespace) -> int:
     out = check_output(args.output, (".csv", ".parquet", ".md"))
-    if not known_set(args.scenarios):
-        raise ScenarioError(f"unknown scenario set {args.scenarios!r}; known: {', '.join(SETS)} "
-                            f"(each also as <set>+gyro, but for logs and train-live)")
+    check_set(args.scenarios)
     if args.mocap_dir is not None and split_set(args.scenarios)[0] != "mocap":
         raise ScenarioError("--mocap-dir applies only to --scenarios mocap")
     if args.logs_dir is not None and args.scenarios != "logs":

@@ -72,6 +72,13 @@ def known_set(name: str) -> bool:
     return base in SETS and not (gyro and base in ("logs", "train-live"))
 
 
+def check_set(name: str) -> None:
+    """One error for a set name :func:`scenario_set` does not know."""
+    if not known_set(name):
+        raise ScenarioError(f"unknown scenario set {name!r}; known: {', '.join(SETS)} "
+                            f"(each also as <set>{GYRO_SUFFIX}, but for logs and train-live)")
+
+
 def with_gyro(spec: Any, gyro: GyroSpec, calibration: float = GYRO_CALIBRATION) -> Any:
     """A spec with a MotionPlus on each unit and a calibration lead-in, named ``<label>+gyro``."""
     return replace(spec, gyro=gyro, calibration=calibration, name=f"{spec.label}{GYRO_SUFFIX}")

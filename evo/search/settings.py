@@ -27,7 +27,7 @@ from evo.estimator.family import Codec
 from evo.estimator.registry import DEFAULT_FAMILY, default_space, get_family, space_from_dict
 from evo.fitness.fitness import AGGREGATE, Objective
 from evo.fitness.scenario import ScenarioSpec
-from evo.fitness.scenarios import SETS, known_set, scenario_set, split_set
+from evo.fitness.scenarios import check_set, scenario_set, split_set
 from evo.schema import Interval, IsBool, Matches, OneOf, check_fields
 from evo.search.base import Strategy, plain, resolve_params
 from evo.search.parallel import BACKENDS
@@ -100,9 +100,7 @@ class RunSettings:
             raise ConfigError(f"run name {self.name!r}: use letters, digits, '_', '-' and '.', no '/'")
         if self.regime not in RUN_REGIMES:
             raise ScenarioError(f"unknown regime {self.regime!r}; known: {', '.join(RUN_REGIMES)}")
-        if not known_set(self.scenario_set):
-            raise ScenarioError(f"unknown scenario set {self.scenario_set!r}; known: {', '.join(SETS)} "
-                                f"(each also as <set>+gyro, but for logs and train-live)")
+        check_set(self.scenario_set)
         if split_set(self.scenario_set)[0] not in TRAINABLE_SETS:
             raise ScenarioError(f"scenario set {self.scenario_set!r} is for judging, not training; "
                                 f"train on {' or '.join(TRAINABLE_SETS)}")
