@@ -325,12 +325,12 @@ def _sync(dst, src, i):
 
 
 @_inline
-def _gyro_targets(ctx, gcur, mem, dt0):
+def _gyro_targets(ctx, gcur, mem, dt0, w):
     """Per sensor: O_n(p0)^T e_x and e_y turned by Exp(-w dt0), w the interval's mean rate
-    less the calibrated bias (O(k) = O(k-1) Exp([w dt]x), so O(k)^T e = Exp(-[w dt]x) O(k-1)^T e)."""
+    less the calibrated bias (O(k) = O(k-1) Exp([w dt]x), so O(k)^T e = Exp(-[w dt]x) O(k-1)^T e);
+    ``w`` (3,) is scratch."""
     nb = mem[M_NBIAS]
     for n in range(3):
-        w = np.empty(3)
         for j in range(3):
             b = mem[M_BIAS + 3 * n + j] / nb if nb > 0.0 else 0.0
             w[j] = -(0.5 * (gcur[3 * n + j] + mem[M_GPREV + 3 * n + j]) - b) * dt0
@@ -386,6 +386,7 @@ def run_frames(t, obs, weight, expo, comp, active, lower, upper, mounts, l1, l2,
     p1 = mem[10:17]
     xstart = np.empty(7)
     gcur = np.zeros(9)
+    wscratch = np.empty(3)
     for k in range(t.shape[0]):
         kk = int(mem[0])
         if kk == 0:
@@ -431,7 +432,7 @@ def run_frames(t, obs, weight, expo, comp, active, lower, upper, mounts, l1, l2,
             ctx[PST_] = math.sin(p0[2] - p0[0])
         use_gyro = use_hist and active[5] and gyro_ok and mem[M_GOK] > 0.0
         if use_gyro:
-            _gyro_targets(ctx, gcur, mem, dt0)
+            _gyro_targets(ctx, gcur, mem, dt0, wscratch)
         for j in range(7):
             xstart[j] = start[j] if (stateless or kk == 0) else p0[j]
         # climb
