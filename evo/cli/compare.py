@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from evo import __version__
+from evo.fitness.scenarios import split_set
 from evo.errors import EvoError, ScenarioError
 from evo.atomic import atomic_write_text
 from evo.fitness.scenario import REGIMES
@@ -190,8 +191,10 @@ def run(args: argparse.Namespace) -> int:
     print(score_pivot(c.table).to_string(float_format="{:.4f}".format))
     print("\nend-point MAE, raw and heading-aligned (m):")
     print(raw_aligned_pivot(c.table).to_string(float_format="{:.4f}".format))
-    print("\nheading drift: growth of |heading error| per minute (deg/min; mean over the scenarios):")
-    print(drift_pivot(c.table).to_string(float_format="{:+.1f}".format))
+    if any(split_set(s)[1] for s in c.table["set"].unique()):
+        # without gyros the heading is unobservable and its drift is noise: the report still has it
+        print("\nheading drift: growth of |heading error| per minute (deg/min; mean over the scenarios):")
+        print(drift_pivot(c.table).to_string(float_format="{:+.1f}".format))
     for line in unavailable_lines(c.unavailable, quote=""):
         print(f"n/a: {line}")
     for v in all_verdicts(c.table, c.sweep):
