@@ -5,6 +5,7 @@ docs/search.md "Run folders"). The strategies' flags come from their declared pa
 from __future__ import annotations
 
 import argparse
+import textwrap
 from dataclasses import replace
 
 from evo.errors import EvoError
@@ -12,25 +13,30 @@ from evo.estimator.registry import DEFAULT_FAMILY, load_space, searchable_famili
 from evo.fitness.fitness import AGGREGATES
 from evo.search.folder import RunFolder
 from evo.search.parallel import BACKENDS
+from evo.search.racing import RULES
 from evo.search.registry import DEFAULT_STRATEGY, STRATEGIES, all_parameters, get_strategy
 from evo.search.run import create_run, run_search
 from evo.search.settings import EXECUTION, RUN_REGIMES, RunSettings
 
 #: Run settings given by flags of the same name.
 RUN_FLAGS = ("estimator", "regime", "seed", "objective", "aggregate", "scenarios_count", "scenario_duration",
-             "scenario_set", "logs_dir", "strategy", "generations", "time_budget", "stagnation", "n_jobs", "backend", "scheduler")
+             "scenario_set", "logs_dir", "strategy", "generations", "time_budget", "stagnation", "n_jobs", "backend", "scheduler",
+             "racing", "racing_keep")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    strategies = "; ".join(f"{n}: {cls.summary}" for n, cls in STRATEGIES.items())
+    strategies = "\n".join(f"  {n:<8} {cls.summary}" for n, cls in STRATEGIES.items())
     p = sub.add_parser(
         "evolve", help="evolve estimator settings with a genetic algorithm (resumable runs)",
-        description="Search estimator settings that minimise the objective on the training scenarios of a regime "
-                    "(or, with --regime all, the mean or worst over fast, medium and slow). Writes runs/NAME/ "
-                    "(settings.toml, history.csv, evaluations.csv, hall_of_fame.csv, best.toml, checkpoint.json); "
-                    "an interrupted run continues with --resume runs/NAME and ends exactly as an uninterrupted "
-                    "one would.",
-        epilog="Example: evo evolve --regime slow --name slow --generations 20 --population 24 --n-jobs 2",
+        description=textwrap.fill(
+            "Search estimator settings that minimise the objective on the training scenarios of a regime "
+            "(or, with --regime all, the mean or worst over fast, medium and slow). Writes runs/NAME/ "
+            "(settings.toml, history.csv, evaluations.csv, hall_of_fame.csv, best.toml, checkpoint.json); "
+            "an interrupted run continues with --resume runs/NAME and ends exactly as an uninterrupted "
+            "one would.", 79),
+        epilog=f"strategies (--strategy; docs/search.md says when to pick which):\n{strategies}\n\n"
+               "Example: evo evolve --regime slow --name slow --generations 20 --population 24 --n-jobs 2",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--name", help="the run's folder name under --runs-dir")
     p.add_argument("--resume", metavar="FOLDER", help="continue the run in FOLDER")
@@ -38,7 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                        f"(default: {DEFAULT_FAMILY})")
     p.add_argument("--regime", help=f"{', '.join(RUN_REGIMES)} (default: all)")
     p.add_argument("--generations", type=int, help="stop after this many generations (default: 60)")
-    p.add_argument("--strategy", help=f"search strategy (default: {DEFAULT_STRATEGY}) — {strategies}")
+    p.add_argument("--strategy", help=f"search strategy: {', '.join(STRATEGIES)} (default: {DEFAULT_STRATEGY}; "
+                                      f"each is listed below)")
     p.add_argument("--seed", type=int, help="the search's seed (default: 1)")
     p.add_argument("--no-handset-seeds", action="store_true", default=None,
                    help="do not put the hand-set configurations in the first generation")
@@ -56,6 +63,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time-budget", type=float, metavar="S",
                    help="stop before a generation would end past S seconds of run time (default: none)")
     p.add_argument("--stagnation", type=int, metavar="G", help="stop after G generations without improvement (default: 15; 0: never)")
+    p.add_argument("--racing", help=f"score candidates a scenario rung at a time and stop the hopeless: "
+                                    f"{', '.join(RULES)}; halving keeps the better --racing-keep after each rung, "
+                                    f"bound stops one whose lower bound cannot enter the hall of fame "
+                                    f"(default: off; docs/search.md 'Racing')")
+    p.add_argument("--racing-keep", type=float, metavar="F",
+                   help="halving: the fraction that goes on after each rung (default: 0.5)")
     p.add_argument("--n-jobs", type=int, help="worker processes (default: 2)")
     p.add_argument("--backend", help=f"{', '.join(BACKENDS)} (default: loky)")
     p.add_argument("--scheduler", metavar="ADDR", help="dask scheduler address (with --backend dask; "

@@ -13,6 +13,7 @@ parallel workers run.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Sequence
 
@@ -69,12 +70,22 @@ class FitnessResult:
         breakdown: every metric over all frames pooled, as {"<quantity>_<statistic>": value}.
         groups: the objective per group (regime or T).
         scenarios: the objective per scenario label.
+        complete: False for a candidate racing stopped early (:mod:`evo.search.racing`): its
+            ``score`` is then a ranking key, and breakdown, groups and scenarios cover only
+            the scenarios it was scored on.
+        rungs: the racing rungs it was scored on (0: not raced).
+        partial: the objective over those scenarios (NaN: not raced).
+        bound: the lower bound of its full score those scenarios give (NaN: not raced).
     """
 
     score: float
     breakdown: dict[str, float] = field(default_factory=dict)
     groups: dict[str, float] = field(default_factory=dict)
     scenarios: dict[str, float] = field(default_factory=dict)
+    complete: bool = True
+    rungs: int = 0
+    partial: float = math.nan
+    bound: float = math.nan
 
 
 def _aggregate(values: Iterable[float], how: str) -> float:
@@ -82,14 +93,29 @@ def _aggregate(values: Iterable[float], how: str) -> float:
     return float(max(v)) if how == "worst" else float(np.mean(v))
 
 
-def score_estimates(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray],
-                    objective: Objective = Objective(), aggregate: str = "mean",
-                    aligned: bool = False) -> FitnessResult:
-    """Score given estimates (one (N, 7) array per scenario).
+@dataclass(frozen=True, eq=False)
+class ScenarioSums:
+    """One scenario's error sums (raw, and heading-aligned when asked for): what results
+    are made of. Sums of several scenarios combine exactly (:func:`result_from_sums`), which
+    is what lets racing (:mod:`evo.search.racing`) score a candidate a few scenarios at a time."""
 
-    The heading-aligned metrics (:mod:`evo.fitness.aligned`) are computed when the objective
-    is one of them or ``aligned`` is set; they then follow the raw ones in the breakdown.
-    """
+    label: str
+    group: str
+    raw: ErrorSums
+    aligned: AlignedSums | None = None
+
+
+def scenario_sums(scenario: Scenario, est: np.ndarray, aligned: bool = False) -> ScenarioSums:
+    """The sums of one estimate (an (N, 7) array) against one scenario's truth."""
+    sums = error_sums(scenario.frames.angles, est, scenario.geometry)
+    al = aligned_error_sums(scenario.frames.angles, est, scenario.geometry) if aligned else None
+    return ScenarioSums(scenario.spec.label, scenario.spec.group, sums, al)
+
+
+def result_from_sums(sums: Sequence[ScenarioSums], objective: Objective = Objective(), aggregate: str = "mean",
+                     aligned: bool = False) -> FitnessResult:
+    """The result of per-scenario sums, combined in the order given (the same order gives
+    the same bits)."""
     check_value(aggregate, AGGREGATE, "aggregate")
     with_aligned = aligned or objective.aligned
     per: dict[str, ErrorSums] = {}
@@ -97,14 +123,15 @@ def score_estimates(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarra
     al_per: dict[str, AlignedSums] = {}
     al_groups: dict[str, AlignedSums] = {}
     al_total = AlignedSums.zero()
-    for sc, est in zip(scenarios, estimates):
-        sums = error_sums(sc.frames.angles, est, sc.geometry)
-        per[sc.spec.label] = sums
-        g = sc.spec.group
-        groups[g] = groups[g] + sums if g in groups else sums
+    for ss in sums:
+        per[ss.label] = ss.raw
+        g = ss.group
+        groups[g] = groups[g] + ss.raw if g in groups else ss.raw
         if with_aligned:
-            al = aligned_error_sums(sc.frames.angles, est, sc.geometry)
-            al_per[sc.spec.label] = al
+            al = ss.aligned
+            if al is None:
+                raise ValueError(f"scenario {ss.label!r}: aligned sums were not computed")
+            al_per[ss.label] = al
             al_groups[g] = al_groups[g] + al if g in al_groups else al
             al_total = al_total + al
     total = sum(per.values(), start=ErrorSums(np.zeros(len(QUANTITIES)), np.zeros(len(QUANTITIES)), 0))
@@ -118,6 +145,20 @@ def score_estimates(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarra
     score = total.value(q, s) if aggregate == "pooled" else _aggregate(group_scores.values(), aggregate)
     return FitnessResult(score=score, breakdown=breakdown, groups=group_scores,
                          scenarios={k: v.value(q, s) for k, v in per.items()})
+
+
+def score_estimates(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray],
+                    objective: Objective = Objective(), aggregate: str = "mean",
+                    aligned: bool = False) -> FitnessResult:
+    """Score given estimates (one (N, 7) array per scenario).
+
+    The heading-aligned metrics (:mod:`evo.fitness.aligned`) are computed when the objective
+    is one of them or ``aligned`` is set; they then follow the raw ones in the breakdown.
+    """
+    check_value(aggregate, AGGREGATE, "aggregate")
+    with_aligned = aligned or objective.aligned
+    return result_from_sums([scenario_sums(sc, est, with_aligned) for sc, est in zip(scenarios, estimates)],
+                            objective, aggregate, aligned)
 
 
 def score(target: Any, scenarios: Sequence[Scenario], objective: Objective = Objective(),

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, Sequence
@@ -94,9 +95,13 @@ class HallOfFame:
         self.size, self.key = size, key
         self.entries: list[Entry] = []
 
-    def update(self, genomes: Sequence[np.ndarray], scores: Sequence[float], generation: int) -> None:
+    def update(self, genomes: Sequence[np.ndarray], scores: Sequence[float], generation: int,
+               complete: Sequence[bool] | None = None) -> None:
+        """Take the ``complete`` genomes (default: all) of a generation; indices stay theirs."""
         known = {e.key for e in self.entries}
         for i, (g, s) in enumerate(zip(genomes, scores)):
+            if complete is not None and not complete[i]:
+                continue
             if self.entries and len(self.entries) >= self.size and not s < self.entries[-1].score:
                 continue
             key = self.key(g)
@@ -112,6 +117,11 @@ class HallOfFame:
     @property
     def best(self) -> Entry | None:
         return self.entries[0] if self.entries else None
+
+    @property
+    def bar(self) -> float:
+        """The score a genome must beat to enter (inf while the hall is not full)."""
+        return self.entries[-1].score if len(self.entries) >= self.size else math.inf
 
     def state(self) -> list[list[Any]]:
         return [[e.score, list(e.genome), e.generation, e.index, e.key] for e in self.entries]
@@ -198,9 +208,12 @@ class Strategy(ABC):
         self._pending = genomes.copy()
         return [g.copy() for g in genomes]
 
-    def tell(self, genomes: Sequence[np.ndarray], scores: Sequence[float]) -> None:
+    def tell(self, genomes: Sequence[np.ndarray], scores: Sequence[float],
+             complete: Sequence[bool] | None = None) -> None:
         """The scores of the genomes of the last ``ask``, in the same order. A NaN score
-        counts as +inf (the worst)."""
+        counts as +inf (the worst). ``complete`` (default: all) marks the genomes scored on
+        every scenario; the others (stopped by racing, their score a ranking key) are
+        learnt from but kept out of the hall of fame."""
         if self._pending is None:
             raise RuntimeError("tell() without ask(): ask for genomes first")
         g = np.asarray(genomes, dtype=float)
@@ -210,8 +223,10 @@ class Strategy(ABC):
         if s.shape != (len(g),):
             raise ValueError(f"tell() needs one score per genome: {len(g)} genomes, {s.size} scores")
         s = np.where(np.isnan(s), np.inf, s)
+        if complete is not None and len(complete) != len(g):
+            raise ValueError(f"tell() needs one complete flag per genome: {len(g)} genomes, {len(complete)} flags")
         # Hall-of-fame generations are 1-based, as in the run's CSV files.
-        self.hall.update(list(g), list(s), self.generation + 1)
+        self.hall.update(list(g), list(s), self.generation + 1, None if complete is None else list(complete))
         self._internal_tell(g, s)
         self._pending = None
         self.generation += 1

@@ -62,10 +62,11 @@ class CsvLog(Callback):
         return {"bytes": self.length, "sha256": self.hash.hexdigest()}
 
 
-def evaluation_rows(groups: Sequence[str]) -> Callable[[RunLoop, Generation], list[str]]:
+def evaluation_rows(groups: Sequence[str], racing: bool = False) -> Callable[[RunLoop, Generation], list[str]]:
     def rows(loop: RunLoop, gen: Generation) -> list[str]:
         return [csv_line([gen.number, i, *g, r.score, *(r.breakdown[k] for k in BREAKDOWN),
-                          *(r.groups.get(grp, math.nan) for grp in groups)])
+                          *(r.groups.get(grp, math.nan) for grp in groups),
+                          *((r.complete, r.rungs, r.partial, r.bound) if racing else ())])
                 for i, (g, r) in enumerate(zip(gen.genomes, gen.results))]
     return rows
 

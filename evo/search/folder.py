@@ -9,6 +9,9 @@ A run lives in ``runs/NAME/``:
   median, worst, elapsed_s, best_so_far;
 - ``evaluations.csv``: every evaluated genome: generation, index, the genes, score, the
   breakdown metrics (``<quantity>_<statistic>``) and the score per group (``group_<regime>``);
+  a raced run adds :data:`RACING_COLUMNS` (whether the genome was scored on every scenario,
+  the rungs it was scored on, its partial objective and its lower bound; a stopped genome's
+  score is a ranking key and its breakdown covers the scenarios it was scored on);
 - ``hall_of_fame.csv`` (rank, score, generation, index, genes) and ``best.toml``;
 - ``checkpoint.json``: data only (no pickle): a first line ``EVOCKPT2 <length> <sha256>``,
   then the JSON payload (strategy state with its RNG state, hall of fame, counters, the CSVs'
@@ -63,8 +66,14 @@ def csv_line(values: Sequence[Any]) -> str:
     return buf.getvalue()
 
 
-def evaluation_columns(genes: Sequence[str], breakdown: Sequence[str], groups: Sequence[str]) -> list[str]:
-    return ["generation", "index", *genes, "score", *breakdown, *(f"group_{g}" for g in groups)]
+#: The columns a raced run's evaluations.csv adds (:mod:`evo.search.racing`).
+RACING_COLUMNS: tuple[str, ...] = ("complete", "rungs", "partial_score", "bound")
+
+
+def evaluation_columns(genes: Sequence[str], breakdown: Sequence[str], groups: Sequence[str],
+                       racing: bool = False) -> list[str]:
+    return ["generation", "index", *genes, "score", *breakdown, *(f"group_{g}" for g in groups),
+            *(RACING_COLUMNS if racing else ())]
 
 
 def hall_columns(genes: Sequence[str]) -> list[str]:

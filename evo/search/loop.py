@@ -37,7 +37,7 @@ class Generation:
     genomes: list[np.ndarray]
     results: list[FitnessResult]
     scores: list[float]
-    stats: tuple[float, float, float, float]   # best, mean, median, worst
+    stats: tuple[float, float, float, float]   # best, mean, median, worst (of the fully scored)
 
 
 class Callback:
@@ -118,8 +118,11 @@ class RunLoop:
         genomes = self.strategy.ask()
         results = list(self.evaluate(genomes))
         scores = [r.score for r in results]
-        self.strategy.tell(genomes, scores)
-        stats = generation_stats(scores)
+        complete = [r.complete for r in results]
+        self.strategy.tell(genomes, scores, complete)
+        # Racing: the statistics are of the fully scored (a stopped one's score is a ranking key).
+        full = [s for s, c in zip(scores, complete) if c]
+        stats = generation_stats(full) if full else (math.nan,) * 4
         if stats[0] < self.best_so_far:
             self.best_so_far, self.best_generation = stats[0], self.strategy.generation - 1
         self.last_generation_s = time.monotonic() - t0

@@ -37,7 +37,8 @@ from typing import Any, Sequence
 
 from evo.errors import ConfigError
 from evo.schema import Interval, OneOf, check_fields
-from evo.fitness.fitness import AGGREGATE, FitnessResult, Objective, score
+from evo.estimator.registry import estimate
+from evo.fitness.fitness import AGGREGATE, FitnessResult, Objective, ScenarioSums, scenario_sums, score
 from evo.fitness.scenario import Scenario
 
 BACKENDS: tuple[str, ...] = ("loky", "multiprocessing", "threading", "dask")
@@ -87,6 +88,13 @@ def evaluate_one(config: Any, specs: tuple[Any, ...], objective: Objective,
     if in_worker:
         watch_parent()
     return score(config, cached_scenarios(specs), objective, aggregate)
+
+
+def sums_one(config: Any, specs: tuple[Any, ...], aligned: bool, in_worker: bool = False) -> list[ScenarioSums]:
+    """What a worker runs for racing: one config's sums over some (cached) scenarios."""
+    if in_worker:
+        watch_parent()
+    return [scenario_sums(sc, estimate(config, sc), aligned) for sc in cached_scenarios(specs)]
 
 
 class Evaluator:
@@ -157,15 +165,31 @@ class Evaluator:
             self._stack.close()
         self._stack, self._parallel, self.client = None, None, None
 
-    def evaluate(self, configs: Sequence[Any]) -> list[FitnessResult]:
-        """The results of ``configs``, in their order."""
+    def _run(self, fn: Any, calls: Sequence[tuple[Any, ...]]) -> list[Any]:
+        """``fn(*args)`` for each call, in order: here, or on the workers."""
         if self.in_process:
-            return [evaluate_one(c, self.specs, self.objective, self.aggregate) for c in configs]
+            return [fn(*args) for args in calls]
         if self._parallel is None:
             raise RuntimeError("use the Evaluator as a context manager ('with Evaluator(...) as ev:')")
         from joblib import delayed
 
         # loky and multiprocessing workers are this process's children: they watch it.
         in_worker = self.backend in ("loky", "multiprocessing")
-        return self._parallel(delayed(evaluate_one)(c, self.specs, self.objective, self.aggregate, in_worker)
-                              for c in configs)
+        return self._parallel(delayed(fn)(*args, in_worker) for args in calls)
+
+    def evaluate(self, configs: Sequence[Any]) -> list[FitnessResult]:
+        """The results of ``configs``, in their order."""
+        return self._run(evaluate_one, [(c, self.specs, self.objective, self.aggregate) for c in configs])
+
+    def score_tasks(self, configs: Sequence[Any]) -> Any:
+        """A racing scorer (:data:`evo.search.racing.ScoreTasks`) of ``configs``: each task
+        (candidate, spec indices) gives that config's sums on those scenarios."""
+        aligned = self.objective.aligned
+
+        def run(tasks: list[tuple[int, list[int]]]) -> list[list[ScenarioSums]]:
+            return self._run(sums_one, [(configs[i], tuple(self.specs[k] for k in ks), aligned) for i, ks in tasks])
+        return run
+
+    def spec_frames(self) -> list[int]:
+        """Each scenario's number of frames (simulated here, once: milliseconds each)."""
+        return [len(sc) for sc in cached_scenarios(self.specs)]

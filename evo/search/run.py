@@ -28,6 +28,7 @@ from evo.search.folder import HISTORY_COLUMNS, RunFolder, csv_line, evaluation_c
 from evo.search.loop import Callback, RunLoop
 from evo.search.operators.termination import any_of
 from evo.search.parallel import Evaluator
+from evo.search.racing import race
 from evo.search.settings import RunSettings, make_strategy, training_specs
 
 
@@ -63,7 +64,8 @@ def create_run(settings: RunSettings, runs_dir: Path | str) -> Path:
     try:
         rf.write_settings(settings)
         atomic_write_text(rf.file("evaluations.csv"),
-                          csv_line(evaluation_columns(settings.space.genes.names, BREAKDOWN, groups)))
+                          csv_line(evaluation_columns(settings.space.genes.names, BREAKDOWN, groups,
+                                                      settings.race.on)))
         atomic_write_text(rf.file("history.csv"), csv_line(HISTORY_COLUMNS))
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)  # only what this call made
@@ -107,14 +109,26 @@ def build_loop(rf: RunFolder, settings: RunSettings, progress: bool = False,
     codec = settings.space
     evaluator = Evaluator(training_specs(settings), settings.objective, settings.aggregate, settings.n_jobs,
                           settings.backend, settings.scheduler or None)
-    logs = [CsvLog(rf, "evaluations.csv", evaluation_rows(_groups(settings))), CsvLog(rf, "history.csv", history_rows)]
+    logs = [CsvLog(rf, "evaluations.csv", evaluation_rows(_groups(settings), settings.race.on)),
+            CsvLog(rf, "history.csv", history_rows)]
     callbacks: list[Callback] = [*logs, HallOfFameFiles(rf, settings), Checkpoint(rf, settings, logs),
                                  ProgressBar(settings.generations, settings.name, progress)]
     if on_generation:
         callbacks.append(OnGeneration(on_generation))
 
+    racing = settings.race
+    frames: list[int] = []
+
     def evaluate(genomes: list) -> list[FitnessResult]:
-        return evaluator.evaluate([codec.decode(g) for g in genomes])
+        configs = [codec.decode(g) for g in genomes]
+        if not racing.on:
+            return evaluator.evaluate(configs)
+        if not frames:
+            frames.extend(evaluator.spec_frames())
+        specs = evaluator.specs
+        return race(len(configs), [s.label for s in specs], [s.group for s in specs], frames,
+                    evaluator.score_tasks(configs),
+                    evaluator.objective, evaluator.aggregate, racing, strategy.hall.bar)
 
     termination = any_of(settings.generations, settings.time_budget or None, settings.stagnation or None)
     return RunLoop(strategy, evaluate, termination, callbacks), evaluator

@@ -31,6 +31,7 @@ from evo.fitness.scenarios import check_set, scenario_set, split_set
 from evo.schema import Interval, IsBool, Matches, OneOf, check_fields
 from evo.search.base import Strategy, plain, resolve_params
 from evo.search.parallel import BACKENDS
+from evo.search.racing import RACING_CONSTRAINTS, Racing
 from evo.search.registry import DEFAULT_STRATEGY, get_strategy
 
 #: Version of the run-folder layout; a resume refuses any other (``evo convert-run`` converts 1).
@@ -53,6 +54,7 @@ RUN_CONSTRAINTS = {
     "seed": Interval(0, 2**63 - 1, integer=True),
     "seed_handset": IsBool,
     "hall_of_fame": Interval(1, 10_000, integer=True),
+    **RACING_CONSTRAINTS,
     "generations": Interval(1, 10**9, integer=True),
     "time_budget": Interval(0.0, 1e12),
     "stagnation": Interval(0, 10**9, integer=True),
@@ -66,7 +68,8 @@ RUN_CONSTRAINTS = {
 class RunSettings:
     """Everything a run's results depend on (and how it is executed).
 
-    ``n_jobs``, ``backend`` and ``scheduler`` change only the speed, never a result; a
+    ``racing`` and ``racing_keep`` name a racing rule (:mod:`evo.search.racing`; "off" by
+    default). ``n_jobs``, ``backend`` and ``scheduler`` change only the speed, never a result; a
     resume may change them and the stopping criteria (:data:`EXECUTION`). ``strategy_params``
     holds the strategy's own parameters as given (name, value) pairs; ``space`` is None for
     the family's default space.
@@ -86,6 +89,8 @@ class RunSettings:
     seed: int = 1
     seed_handset: bool = True
     hall_of_fame: int = 10
+    racing: str = "off"
+    racing_keep: float = 0.5
     generations: int = 60
     time_budget: float = 0.0
     stagnation: int = 15
@@ -117,6 +122,11 @@ class RunSettings:
     @property
     def regimes(self) -> tuple[str, ...]:
         return ALL_REGIMES if self.regime == "all" else (self.regime,)
+
+    @property
+    def race(self) -> Racing:
+        """The racing rule (:mod:`evo.search.racing`)."""
+        return Racing(self.racing, self.racing_keep)
 
     @property
     def params(self) -> dict[str, Any]:
