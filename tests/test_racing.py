@@ -216,3 +216,32 @@ def test_racing_cannot_change_on_resume(tmp_path, capsys):
     assert main(_evolve(tmp_path, "r", "--n-jobs", "1", "--generations", "1")) == 0
     assert main(["evolve", "--resume", str(tmp_path / "r"), "--racing", "halving", "--quiet"]) == 2
     assert "--racing cannot change on --resume" in capsys.readouterr().err
+
+
+def test_the_side_by_side_benchmark_counts_the_frames_a_raced_run_scored(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("racing_runs", Path(__file__).resolve().parents[1] / "bench" /
+                                                  "racing_runs.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    assert main(_evolve(tmp_path, "h", "--racing", "halving", "--n-jobs", "1")) == 0
+    assert main(_evolve(tmp_path, "u", "--n-jobs", "1", "--racing", "off")) == 0
+    rows = _rows(tmp_path / "h" / "evaluations.csv")
+    per_scenario = 2 * len(rows) * 3  # 3 regimes, 2 rungs of one scenario each, same length
+    scored = sum(int(r["rungs"]) for r in rows) * 3
+    got, full = bench.frames_scored(tmp_path / "h")
+    assert got / full == pytest.approx(scored / per_scenario) and got < full
+    assert bench.frames_scored(tmp_path / "u")[0] == bench.frames_scored(tmp_path / "u")[1]
+
+
+def test_runs_from_before_racing_read_as_unraced_and_keep_their_checkpoints():
+    from evo.search.callbacks import check_checkpoint
+    from evo.search.folder import RunFolder
+
+    assert RunSettings(name="new").racing == "halving"  # the default since issue 12
+    rf = RunFolder(Path(__file__).resolve().parents[1] / "runs" / "all")
+    assert "racing" not in rf.file("settings.toml").read_text()
+    settings = rf.settings()
+    assert settings.racing == "off" and settings.scenarios_count == 3
+    check_checkpoint(rf.read_checkpoint(), settings, "runs/all")  # its digest still matches

@@ -57,8 +57,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "add +gyro (train+gyro) for a MotionPlus on each unit, a calibration lead-in and the "
                         "space's gyro genes (default: train)")
     p.add_argument("--logs-dir", help="logs set only: a folder of sessions registered with 'evo align --save'")
-    p.add_argument("--scenarios-count", type=int, help="scenarios per regime (default: 3)")
-    p.add_argument("--scenario-duration", type=float, metavar="S", help="seconds per scenario (default: 60)")
+    p.add_argument("--scenarios-count", type=int, help="scenarios per regime (default: 6)")
+    p.add_argument("--scenario-duration", type=float, metavar="S", help="seconds per scenario (default: 30)")
     p.add_argument("--space", metavar="FILE", help="a search-space TOML file (default: the family's built-in space)")
     p.add_argument("--time-budget", type=float, metavar="S",
                    help="stop before a generation would end past S seconds of run time (default: none)")
@@ -66,7 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--racing", help=f"score candidates a scenario rung at a time and stop the hopeless: "
                                     f"{', '.join(RULES)}; halving keeps the better --racing-keep after each rung, "
                                     f"bound stops one whose lower bound cannot enter the hall of fame "
-                                    f"(default: off; docs/search.md 'Racing')")
+                                    f"(default: halving; docs/search.md 'Racing')")
     p.add_argument("--racing-keep", type=float, metavar="F",
                    help="halving: the fraction that goes on after each rung (default: 0.5)")
     p.add_argument("--n-jobs", type=int, help="worker processes (default: 2)")

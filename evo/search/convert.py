@@ -24,7 +24,7 @@ from evo.estimator.registry import space_from_dict
 from evo.search.base import plain
 from evo.search.folder import LEGACY_CHECKPOINT, RunFolder
 from evo.search.registry import get_strategy
-from evo.search.settings import RunSettings, make_strategy
+from evo.search.settings import DIGEST_BASELINE, RunSettings, make_strategy
 from evo.tomlfile import read_toml
 
 V1_MAGIC = b"EVOCKPT1"
@@ -71,7 +71,8 @@ def read_v1_checkpoint(rf: RunFolder, trust: bool) -> dict[str, Any]:
 
 def v1_settings(data: dict[str, Any], source: str) -> RunSettings:
     """Format-1 settings (strategy parameters inside [run]) as today's settings."""
-    run = dict(data.get("run", {}))
+    # a key a format-1 file lacks had the default of its time (racing did not exist)
+    run = {**DIGEST_BASELINE, **data.get("run", {})}
     strategy = run.get("strategy", "ga")
     declared = {p.name for p in get_strategy(strategy).parameters}
     params = {k: run.pop(k) for k in ("population", "elite", "tournament") if k in run}

@@ -45,6 +45,18 @@ REGIMELESS_SETS: tuple[str, ...] = ("sweep", "mocap", "logs")
 #: Settings that change only how (and how long) a run executes; a resume may change them.
 EXECUTION: tuple[str, ...] = ("n_jobs", "backend", "scheduler", "generations", "time_budget", "stagnation")
 
+#: The defaults a settings digest leaves out, frozen: a digest must not change when a
+#: default does, or old checkpoints would be disowned. These are the defaults of run
+#: format 2 before racing (``racing`` and ``racing_keep`` at the values that keep old results).
+DIGEST_BASELINE: dict[str, Any] = {
+    "estimator": DEFAULT_FAMILY, "regime": "all", "scenario_set": "train", "scenarios_count": 3,
+    "scenario_duration": 60.0, "dt": 0.03, "objective": "positions_mae", "aggregate": "mean",
+    "strategy": DEFAULT_STRATEGY, "seed": 1, "seed_handset": True, "hall_of_fame": 10, "racing": "off",
+    "racing_keep": 0.5, "logs_dir": "",
+}
+#: Run settings added to run format 2 later, with the value a settings file without them means.
+ADDED_LATER: dict[str, Any] = {"racing": "off", "racing_keep": 0.5}
+
 RUN_CONSTRAINTS = {
     "name": Matches(r"[A-Za-z0-9][A-Za-z0-9_.-]*", "must use letters, digits, '_', '-' and '.', no '/'"),
     "scenarios_count": Interval(1, 100_000, integer=True),
@@ -68,8 +80,10 @@ RUN_CONSTRAINTS = {
 class RunSettings:
     """Everything a run's results depend on (and how it is executed).
 
-    ``racing`` and ``racing_keep`` name a racing rule (:mod:`evo.search.racing`; "off" by
-    default). ``n_jobs``, ``backend`` and ``scheduler`` change only the speed, never a result; a
+    ``racing`` and ``racing_keep`` name a racing rule (:mod:`evo.search.racing`; successive
+    halving by default, over 6 training scenarios of 30 s per regime: 3.6 times faster than
+    racing off over 3 of 60 s, for an all-regime run, with a held-out score no worse;
+    docs/search.md "Racing"). ``n_jobs``, ``backend`` and ``scheduler`` change only the speed, never a result; a
     resume may change them and the stopping criteria (:data:`EXECUTION`). ``strategy_params``
     holds the strategy's own parameters as given (name, value) pairs; ``space`` is None for
     the family's default space.
@@ -79,8 +93,8 @@ class RunSettings:
     estimator: str = DEFAULT_FAMILY
     regime: str = "all"
     scenario_set: str = "train"
-    scenarios_count: int = 3
-    scenario_duration: float = 60.0
+    scenarios_count: int = 6
+    scenario_duration: float = 30.0
     dt: float = 0.03
     objective: str = "positions_mae"
     aggregate: str = "mean"
@@ -89,7 +103,7 @@ class RunSettings:
     seed: int = 1
     seed_handset: bool = True
     hall_of_fame: int = 10
-    racing: str = "off"
+    racing: str = "halving"
     racing_keep: float = 0.5
     generations: int = 60
     time_budget: float = 0.0
@@ -145,10 +159,11 @@ class RunSettings:
 
     def digest(self) -> str:
         """SHA-256 of everything the results depend on (not the execution settings). Settings
-        at their defaults are left out, so a setting added to a later evo with a default that
-        keeps old results does not disown old checkpoints."""
-        defaults = {f.name: f.default for f in fields(self)}
-        run = {k: v for k, v in self.to_dict()["run"].items() if k not in EXECUTION and v != defaults[k]}
+        equal to :data:`DIGEST_BASELINE` are left out, so neither a setting added to a later
+        evo (with the value that keeps old results) nor a changed default disowns old
+        checkpoints."""
+        run = {k: v for k, v in self.to_dict()["run"].items()
+               if k not in EXECUTION and (k not in DIGEST_BASELINE or v != DIGEST_BASELINE[k])}
         declared = {p.name: p.default for p in get_strategy(self.strategy).parameters}
         params = {k: v for k, v in self.resolved_params().items() if v != declared.get(k)}
         data = {"run": run, "strategy": {self.strategy: params}, "space": self.space.to_dict()}
@@ -173,6 +188,7 @@ class RunSettings:
         for key in run:
             if key not in known:
                 raise ConfigError(f"{source}: [run] unknown key {key!r}")
+        run = {**ADDED_LATER, **run}  # a file from before a setting existed ran without it
         strategy = run.get("strategy", DEFAULT_STRATEGY)
         tables = data.get("strategy", {})
         if not isinstance(tables, dict) or set(tables) - {strategy} or not isinstance(tables.get(strategy, {}), dict):
@@ -217,5 +233,5 @@ def generation_stats(scores: Any) -> tuple[float, float, float, float]:
     return min(s), float(np.mean(s)), float(statistics.median(s)), max(s)
 
 
-__all__ = ["RUN_FORMAT", "RUN_REGIMES", "ALL_REGIMES", "TRAINABLE_SETS", "EXECUTION", "RUN_CONSTRAINTS",
+__all__ = ["DIGEST_BASELINE", "ADDED_LATER", "RUN_FORMAT", "RUN_REGIMES", "ALL_REGIMES", "TRAINABLE_SETS", "EXECUTION", "RUN_CONSTRAINTS",
            "RunSettings", "training_specs", "make_strategy", "generation_stats"]

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# The committed climber runs again with evo evolve's defaults since issue 12 (racing by
+# successive halving over 6 training scenarios of 30 s per regime; population 32, 60
+# generations, stagnation 15, seed 1, 2 workers): one run per regime and one across regimes,
+# one after another. Appends the commands and wall times to runs/RUNS.md and exports each
+# best config. The unraced runs/fast, medium, slow and all stay as they were made.
+set -u
+cd "$(dirname "$0")/.."
+PY=${PYTHON:-python}
+MD=runs/RUNS.md
+{
+  echo
+  echo "## Raced runs: the defaults since issue 12 (runs/raced.sh)"
+  echo
+  echo "Written by runs/raced.sh (started $(date -u +%Y-%m-%dT%H:%M:%SZ) on $(nproc) cores, git $(git rev-parse --short HEAD))."
+  echo
+  echo "| run | command | wall time (s) | exit | generations | evaluations | best positions_mae (m) |"
+  echo "|---|---|---|---|---|---|---|"
+} >> "$MD"
+for regime in ${REGIMES:-fast medium slow all}; do
+  name=raced-$regime
+  cmd="$PY -m evo.cli evolve --name $name --runs-dir runs --quiet --regime $regime"
+  t0=$(date +%s.%N)
+  $cmd > "runs/$name.log" 2>&1
+  rc=$?
+  t1=$(date +%s.%N)
+  wall=$(printf '%.0f' "$(echo "$t1 - $t0" | bc)")
+  stats=$(tail -n 1 "runs/$name/history.csv" 2>/dev/null | awk -F, '{print $1 " | " $2 " | " $8}')
+  echo "| $name | \`evo evolve --name $name --regime $regime\` | $wall | $rc | ${stats:-none} |" >> "$MD"
+  $PY -m evo.cli export "runs/$name" -o "runs/$name/best_export.toml" >> "runs/$name.log" 2>&1
+done
+echo >> "$MD"
+echo "Finished $(date -u +%Y-%m-%dT%H:%M:%SZ)." >> "$MD"
