@@ -190,6 +190,14 @@ def test_a_raced_run_is_the_same_for_one_and_two_workers(tmp_path):
         assert (tmp_path / "one" / "r" / f).read_bytes() == (tmp_path / "two" / "r" / f).read_bytes(), f
 
 
+def test_a_raced_run_is_the_same_on_a_dask_local_cluster(tmp_path):
+    pytest.importorskip("distributed")
+    assert main(_evolve(tmp_path / "one", "r", "--racing", "halving", "--n-jobs", "1")) == 0
+    assert main(_evolve(tmp_path / "dask", "r", "--racing", "halving", "--n-jobs", "2", "--backend", "dask")) == 0
+    for f in ("evaluations.csv", "hall_of_fame.csv", "best.toml"):
+        assert (tmp_path / "one" / "r" / f).read_bytes() == (tmp_path / "dask" / "r" / f).read_bytes(), f
+
+
 @pytest.mark.parametrize("point", POINTS)
 def test_a_raced_run_killed_at_any_write_point_resumes_byte_identically(tmp_path, point):
     assert main(_evolve(tmp_path / "ref", "r", "--racing", "halving", "--n-jobs", "1")) == 0
