@@ -3,7 +3,8 @@ spec gives the same bits on any machine and any number of workers"; docs/search.
 "Parallel evaluation").
 
 Workers run the pure function :func:`evo.fitness.fitness.score` on configs of any
-estimator family. Scenario frames are never
+estimator family (for racing, :func:`sums_one`: a config's per-scenario sums on one rung's
+scenarios, :mod:`evo.search.racing`). Scenario frames are never
 shipped: a task carries only the small, hashable scenario *specs*, and each worker process
 simulates a spec the first time it meets it and keeps the result in a module-level cache
 keyed by ``spec.key()`` (and the label); a scenario source computes its key once. :func:`evo.fitness.scenario.simulate` is a pure
