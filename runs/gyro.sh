@@ -5,6 +5,7 @@
 # another. Appends the commands and wall times to runs/RUNS.md and exports each best config.
 set -u
 cd "$(dirname "$0")/.."
+. runs/record.sh
 PY=${PYTHON:-python}
 MD=runs/RUNS.md
 COMMON="--population 32 --seed 1 --n-jobs 2 --backend loky --objective positions_mae --scenarios train-noisy+gyro --scenarios-count 3 --scenario-duration 60 --stagnation 15 --generations 40 --time-budget 600 --quiet"
@@ -18,16 +19,7 @@ COMMON="--population 32 --seed 1 --n-jobs 2 --backend loky --objective positions
   echo "|---|---|---|---|---|---|---|"
 } >> "$MD"
 for regime in ${REGIMES:-slow fast medium}; do
-  name=gyro-$regime
-  cmd="$PY -m evo.cli evolve --name $name --runs-dir runs $COMMON --regime $regime"
-  t0=$(date +%s.%N)
-  $cmd > "runs/$name.log" 2>&1
-  rc=$?
-  t1=$(date +%s.%N)
-  wall=$(printf '%.0f' "$(echo "$t1 - $t0" | bc)")
-  stats=$(tail -n 1 "runs/$name/history.csv" 2>/dev/null | awk -F, '{print $1 " | " $2 " | " $8}')
-  echo "| $name | \`evo evolve --name $name $COMMON --regime $regime\` | $wall | $rc | ${stats:-none} |" >> "$MD"
-  $PY -m evo.cli export "runs/$name" -o "runs/$name/best_export.toml" >> "runs/$name.log" 2>&1
+  record_run "gyro-$regime" $COMMON --regime "$regime"
 done
 echo >> "$MD"
 echo "Finished $(date -u +%Y-%m-%dT%H:%M:%SZ)." >> "$MD"

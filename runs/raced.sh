@@ -6,6 +6,7 @@
 # best config. The unraced runs/fast, medium, slow and all stay as they were made.
 set -u
 cd "$(dirname "$0")/.."
+. runs/record.sh
 PY=${PYTHON:-python}
 MD=runs/RUNS.md
 {
@@ -18,16 +19,7 @@ MD=runs/RUNS.md
   echo "|---|---|---|---|---|---|---|"
 } >> "$MD"
 for regime in ${REGIMES:-fast medium slow all}; do
-  name=raced-$regime
-  cmd="$PY -m evo.cli evolve --name $name --runs-dir runs --quiet --regime $regime"
-  t0=$(date +%s.%N)
-  $cmd > "runs/$name.log" 2>&1
-  rc=$?
-  t1=$(date +%s.%N)
-  wall=$(printf '%.0f' "$(echo "$t1 - $t0" | bc)")
-  stats=$(tail -n 1 "runs/$name/history.csv" 2>/dev/null | awk -F, '{print $1 " | " $2 " | " $8}')
-  echo "| $name | \`evo evolve --name $name --regime $regime\` | $wall | $rc | ${stats:-none} |" >> "$MD"
-  $PY -m evo.cli export "runs/$name" -o "runs/$name/best_export.toml" >> "runs/$name.log" 2>&1
+  record_run "raced-$regime" --quiet --regime "$regime"
 done
 echo >> "$MD"
 echo "Finished $(date -u +%Y-%m-%dT%H:%M:%SZ)." >> "$MD"
