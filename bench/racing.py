@@ -33,6 +33,7 @@ from joblib import Parallel, delayed
 from evo.estimator.registry import estimate
 from evo.fitness.metrics import frame_errors
 from evo.search.folder import RunFolder
+from evo.search.racing import rungs
 from evo.search.settings import training_specs
 
 
@@ -86,17 +87,14 @@ def exact_saving(errs_all, groups, threshold):
 
 def halving(errs_all, groups, keep=0.5):
     """Successive halving over scenario rungs: frames saved and who was fully scored."""
-    order = {}
-    for k, g in enumerate(groups):
-        order.setdefault(g, []).append(k)
-    rungs = [[ks[r] for ks in order.values() if r < len(ks)] for r in range(max(len(v) for v in order.values()))]
+    steps = rungs(groups)  # the run loop's rungs (evo/search/racing.py)
     alive = list(range(len(errs_all)))
     used = 0
-    for r, rung in enumerate(rungs):
+    for r, rung in enumerate(steps):
         used += sum(len(errs_all[i][k]) for i in alive for k in rung)
-        if r == len(rungs) - 1:
+        if r == len(steps) - 1:
             break
-        done = [k for rr in rungs[: r + 1] for k in rr]
+        done = sorted(k for rr in steps[: r + 1] for k in rr)
         part = {i: score_of([errs_all[i][k] for k in done], [groups[k] for k in done]) for i in alive}
         alive = sorted(sorted(alive, key=lambda i: (part[i], i))[: max(1, math.ceil(keep * len(alive)))])
     full = sum(len(e) for errs in errs_all for e in errs)

@@ -27,6 +27,7 @@ from evo.search.parallel import Evaluator
 from evo.search.racing import Racing, lower_bound, race, rungs
 from evo.search.run import create_run, run_search
 from evo.search.settings import RunSettings
+from test_search_fixture import without_time  # tests/ is on the path (conftest)
 
 SPACE = default_space("climber")
 
@@ -136,12 +137,6 @@ def _rows(path: Path) -> list[dict[str, str]]:
     return list(csv.DictReader(path.open()))
 
 
-def _without_time(path: Path) -> list[list[str]]:
-    rows = list(csv.reader(path.open()))
-    i = rows[0].index("elapsed_s")
-    return [r[:i] + r[i + 1:] for r in rows]
-
-
 def test_the_exact_rule_changes_no_result_of_a_random_search(tmp_path):
     """random's next genomes do not depend on scores, so with the bound rule every genome,
     every complete score and the whole hall of fame must equal the unraced run's (a hall of
@@ -209,7 +204,7 @@ def test_a_raced_run_killed_at_any_write_point_resumes_byte_identically(tmp_path
     assert res.returncode == 0, res.stderr
     for f in ("evaluations.csv", "hall_of_fame.csv", "best.toml"):
         assert (tmp_path / "r" / f).read_bytes() == (tmp_path / "ref" / "r" / f).read_bytes(), f
-    assert _without_time(tmp_path / "r" / "history.csv") == _without_time(tmp_path / "ref" / "r" / "history.csv")
+    assert without_time(tmp_path / "r" / "history.csv") == without_time(tmp_path / "ref" / "r" / "history.csv")
 
 
 def test_bad_racing_flags_are_one_clear_line_and_make_no_folder(tmp_path, capsys):

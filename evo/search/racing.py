@@ -116,9 +116,12 @@ class _Candidate:
     index: int
     sums: dict[int, ScenarioSums]
     depth: int = 0
-    stopped: bool = False
-    partial: float = math.nan
+    result: FitnessResult | None = None  # on the scenarios scored so far
     bound: float = math.nan
+
+    @property
+    def partial(self) -> float:
+        return self.result.score if self.result is not None else math.nan
 
 
 def race(n: int, spec_labels: Sequence[str], spec_groups: Sequence[str], spec_frames: Sequence[int],
@@ -149,45 +152,40 @@ def race(n: int, spec_labels: Sequence[str], spec_groups: Sequence[str], spec_fr
         for c, sums in zip(alive, done):
             c.sums.update(zip(step, sums))
             c.depth = r + 1
-            seen = [c.sums[k] for k in sorted(c.sums)]
-            c.partial = result_from_sums(seen, objective, aggregate, aligned).score
+            c.result = result_from_sums([c.sums[k] for k in sorted(c.sums)], objective, aggregate, aligned)
             c.bound = lower_bound(c.sums, spec_labels, spec_groups, spec_frames, objective, aggregate)
         if r == len(steps) - 1:
             break
         if racing.rule == "halving":
             k = max(MIN_KEEP, math.ceil(racing.keep * len(alive)))
-            ranked = sorted(alive, key=lambda c: (_finite(c.partial), c.index))
-            stop = ranked[k:]
+            alive = sorted(sorted(alive, key=lambda c: (_finite(c.partial), c.index))[:k], key=lambda c: c.index)
         else:
-            stop = [c for c in alive if c.bound > bar]
-        for c in stop:
-            c.stopped = True
-        alive = [c for c in alive if not c.stopped]
+            alive = [c for c in alive if not c.bound > bar]
         if not alive:
             break
-    return _results(cands, len(steps), objective, aggregate)
+    return _results(cands, len(steps))
 
 
 def _finite(v: float) -> float:
     return math.inf if math.isnan(v) else v
 
 
-def _results(cands: list[_Candidate], total_rungs: int, objective: Objective,
-             aggregate: str) -> list[FitnessResult]:
+def _results(cands: list[_Candidate], total_rungs: int) -> list[FitnessResult]:
+    """Each candidate's result of the scenarios it was scored on; a stopped one's score is its
+    ranking key (the largest key of those that went further, plus its partial objective)."""
     out: dict[int, FitnessResult] = {}
     ceiling = -math.inf
     for depth in range(total_rungs, 0, -1):
-        level = [c for c in cands if c.depth == depth]
-        keys = {}
-        for c in level:
-            res = result_from_sums([c.sums[k] for k in sorted(c.sums)], objective, aggregate, objective.aligned)
+        keys = []
+        for c in (c for c in cands if c.depth == depth):
+            assert c.result is not None
             complete = depth == total_rungs
-            key = res.score if complete else (max(ceiling, 0.0) + _finite(c.partial))
-            keys[c.index] = key
-            out[c.index] = replace(res, score=key, complete=complete, rungs=depth, partial=c.partial,
+            key = c.result.score if complete else max(ceiling, 0.0) + _finite(c.partial)
+            keys.append(key)
+            out[c.index] = replace(c.result, score=key, complete=complete, rungs=depth, partial=c.partial,
                                    bound=c.bound)
         if keys:
-            ceiling = max(ceiling, max(_finite(v) for v in keys.values()))
+            ceiling = max(ceiling, max(_finite(v) for v in keys))
     return [out[c.index] for c in cands]
 
 

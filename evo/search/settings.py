@@ -55,7 +55,7 @@ DIGEST_BASELINE: dict[str, Any] = {
     "racing_keep": 0.5, "logs_dir": "",
 }
 #: Run settings added to run format 2 later, with the value a settings file without them means.
-ADDED_LATER: dict[str, Any] = {"racing": "off", "racing_keep": 0.5}
+ADDED_LATER: dict[str, Any] = {k: DIGEST_BASELINE[k] for k in ("racing", "racing_keep")}
 
 RUN_CONSTRAINTS = {
     "name": Matches(r"[A-Za-z0-9][A-Za-z0-9_.-]*", "must use letters, digits, '_', '-' and '.', no '/'"),
