@@ -31,7 +31,8 @@ count and duration, at least the largest budget) are not run again. Printed per 
 budget, strategy): runs, mean, median, quartiles of the best; and a paired Wilcoxon
 signed-rank test (``scipy.stats.wilcoxon``, paired by seed, two-sided) of the reference
 strategy (evo's default) against every other. ``OUT/curves_<regime>.png``: median best so
-far and its quartile band against evaluations.
+far and its quartile band against evaluations. Two benchmarks run at once need two ``--out``
+folders (each rewrites its own file); ``--also OTHER/results.csv`` reports them together.
 
     python bench/peers.py                                      # the full benchmark (10 seeds, hours)
     python bench/peers.py --seeds 3 --budgets 240,480 --regimes medium --out runs/peers-reduced
@@ -209,6 +210,24 @@ def write_rows(path: Path, rows: list[dict]) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
+def merge_rows(rows: list[dict], others: list[list[dict]], names: list[Path] = ()) -> list[dict]:
+    """``rows`` plus the rows of ``others`` for cases ``rows`` lacks (a benchmark run in two
+    folders at once, each writing its own results file, reported together)."""
+    from evo.errors import EvoError
+
+    for name, extra in zip(names, others):
+        if not extra and not Path(name).exists():
+            raise EvoError(f"{name}: no such results file")
+    seen = {case_key(r) for r in rows}
+    out = list(rows)
+    for extra in others:
+        for r in extra:
+            if case_key(r) not in seen:
+                seen.add(case_key(r))
+                out.append(r)
+    return out
+
+
 def case_key(r: dict) -> tuple:
     return (r["strategy"], r["regime"], int(r["seed"]), int(r["count"]), float(r["duration"]))
 
@@ -312,6 +331,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--batch", type=int, default=24, help="batch of the optuna samplers and of 'any'-batch strategies")
     p.add_argument("--out", type=Path, default=Path("runs/peers"))
     p.add_argument("--report-only", action="store_true", help="only read OUT/results.csv and report")
+    p.add_argument("--also", type=Path, action="append", default=[], metavar="CSV",
+                   help="report the rows of another results file too (those of OUT win on the same case); repeatable")
     return p.parse_args(argv)
 
 
@@ -352,6 +373,11 @@ def main(argv: list[str] | None = None) -> int:
         except EvoError as exc:
             print(f"peers: {exc}", file=sys.stderr)
             return 2
+    try:
+        rows = merge_rows(rows, [read_rows(f) for f in args.also], args.also)
+    except EvoError as exc:
+        print(f"peers: {exc}", file=sys.stderr)
+        return 2
     rows = [r for r in rows if int(r["count"]) == args.count and float(r["duration"]) == args.duration
             and int(r["seed"]) < args.seeds]
     table = summary(rows, strategies, regimes, budgets, args.reference)

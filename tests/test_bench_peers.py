@@ -74,6 +74,20 @@ def test_report_pairs_by_seed_and_reads_smaller_budgets_off_the_curve():
     assert by[(1, "pycma")][9] == "ga"
 
 
+def test_rows_of_another_results_file_join_the_report_without_replacing_any(tmp_path):
+    peers = load_peers()
+    row = {"strategy": "ga", "regime": "fast", "seed": 0, "count": 2, "duration": 20.0, "evaluations": 2,
+           "wall_s": 1.0, "best": 0.5, "scores": [0.9, 0.5]}
+    mine = [row, {**row, "seed": 1}]
+    theirs = [{**row, "scores": [0.1, 0.1], "best": 0.1}, {**row, "strategy": "niche", "best": 0.4, "scores": [0.4]}]
+    peers.write_rows(tmp_path / "other.csv", theirs)
+    merged = peers.merge_rows(mine, [peers.read_rows(tmp_path / "other.csv")], [tmp_path / "other.csv"])
+    assert [(r["strategy"], int(r["seed"]), float(r["best"])) for r in merged] == [
+        ("ga", 0, 0.5), ("ga", 1, 0.5), ("niche", 0, 0.4)]
+    with pytest.raises(Exception, match="nope.csv: no such results file"):
+        peers.merge_rows(mine, [[]], [tmp_path / "nope.csv"])
+
+
 def test_evo_variant_names_set_parameters():
     peers = load_peers()
     assert peers.evo_variant("cma:margin=0:population=24") == ("cma", {"margin": 0, "population": 24})

@@ -154,7 +154,7 @@ def test_a_strategy_parameter_of_another_strategy_is_refused(registered, tmp_pat
     assert main(["evolve", "--name", "x", "--strategy", "random", "--sigma", "0.2", "--runs-dir", str(tmp_path)]) == 2
     assert "--sigma is not a parameter of strategy 'random'" in capsys.readouterr().err
     assert main(["evolve", "--name", "x", "--strategy", "nope", "--runs-dir", str(tmp_path)]) == 2
-    assert "unknown strategy 'nope'; known: ga, random, cma, hill" in capsys.readouterr().err
+    assert "unknown strategy 'nope'; known: ga, random, cma, niche, hill" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
 
 

@@ -145,7 +145,10 @@ class ClimberSpace:
 
     def __post_init__(self) -> None:
         _check_space(self.to_dict(), "<space>")
-        object.__setattr__(self, "genes", GeneSpace(tuple(self._build_genes())))
+        genes = tuple(self._build_genes())
+        # The stateless climber is another algorithm, not a variant (docs/search.md "Why the GA stalls").
+        niche = tuple(g.name for g in genes if g.name == "climber.stateless")
+        object.__setattr__(self, "genes", GeneSpace(genes, niche=niche))
 
     # construction -----------------------------------------------------------------------
 

@@ -89,6 +89,10 @@ class GeneSpace:
     """An ordered set of genes: what strategies, operators and the hall of fame see."""
 
     genes: tuple[Gene, ...]
+    #: Choice genes that switch between structurally different estimators (the climber's
+    #: ``climber.stateless``): the continuous genes tuned for one value do not transfer to
+    #: another, so the ``niche`` strategy searches each value apart (docs/search.md "Niches").
+    niche: tuple[str, ...] = ()
     _index: dict[str, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -96,6 +100,9 @@ class GeneSpace:
         if len(set(names)) != len(names):
             raise ConfigError(f"a gene space names each gene once, got {names}")
         object.__setattr__(self, "_index", {n: i for i, n in enumerate(names)})
+        for n in self.niche:
+            if n not in self._index or not self.genes[self._index[n]].categorical:
+                raise ConfigError(f"niche gene {n!r} is not a choice gene of this space")
 
     @property
     def dim(self) -> int:

@@ -12,6 +12,7 @@ from evo.errors import ConfigError
 from evo.search.base import Param, Strategy
 from evo.search.cma import CmaEs
 from evo.search.ga import GeneticAlgorithm
+from evo.search.niche import NicheSearch
 from evo.search.random_search import RandomSearch
 
 #: name -> strategy class.
@@ -19,6 +20,7 @@ STRATEGIES: dict[str, type[Strategy]] = {s.name: s for s in (
     GeneticAlgorithm,
     RandomSearch,
     CmaEs,
+    NicheSearch,
 )}
 DEFAULT_STRATEGY = "ga"
 
