@@ -99,7 +99,7 @@ def test_a_refused_resume_records_none_of_its_flags(runs, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--elite", "4"], "elite (4) must be smaller than population (4)"),
+    (["--strategy", "ga", "--elite", "4"], "elite (4) must be smaller than population (4)"),
     (["--seed", str(2**63)], "seed must be an integer"),
 ])
 def test_a_refused_new_run_leaves_no_folder(tmp_path, capsys, args, needle):

@@ -21,7 +21,7 @@ FIXTURES = Path(__file__).parent / "fixtures" / "runs"
 SPACE = FIXTURES / "space.toml"
 #: The commands that wrote the fixtures (with 2ec218d's evo, which had no racing: ``--racing off``).
 COMMANDS = {
-    "ga-fast": ["--regime", "fast", "--generations", "4", "--population", "8", "--seed", "5",
+    "ga-fast": ["--regime", "fast", "--strategy", "ga", "--generations", "4", "--population", "8", "--seed", "5",
                 "--scenarios-count", "1", "--scenario-duration", "5", "--racing", "off"],
     "random-all": ["--regime", "all", "--strategy", "random", "--generations", "2", "--population", "6",
                    "--seed", "3", "--scenarios-count", "1", "--scenario-duration", "3", "--aggregate", "worst",

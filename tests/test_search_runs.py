@@ -116,9 +116,10 @@ def test_run_folder_contents(small_run):
     assert list(hist[0]) == ["generation", "evaluations", "best", "mean", "median", "worst", "elapsed_s",
                              "best_so_far"]
     assert [int(r["generation"]) for r in hist] == [1, 2, 3]
-    assert [int(r["evaluations"]) for r in hist] == [8, 14, 20]
     evals = list(csv.DictReader((small_run / "evaluations.csv").open()))
-    assert len(evals) == 20 and "positions_mae" in evals[0] and "group_fast" in evals[0]
+    per_generation = [sum(e["generation"] == r["generation"] for e in evals) for r in hist]
+    assert [int(r["evaluations"]) for r in hist] == list(np.cumsum(per_generation)) and per_generation[0] == 8
+    assert len(evals) == sum(per_generation) and "positions_mae" in evals[0] and "group_fast" in evals[0]
     best = min(float(r["score"]) for r in evals)
     assert float(hist[-1]["best_so_far"]) == best
     for r in hist:

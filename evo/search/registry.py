@@ -22,7 +22,7 @@ STRATEGIES: dict[str, type[Strategy]] = {s.name: s for s in (
     CmaEs,
     NicheSearch,
 )}
-DEFAULT_STRATEGY = "ga"
+DEFAULT_STRATEGY = "niche"   # ahead of the peers (docs/search.md "Search power"; issue 12)
 
 
 def register_strategy(cls: type[Strategy]) -> type[Strategy]:

@@ -51,7 +51,7 @@ EXECUTION: tuple[str, ...] = ("n_jobs", "backend", "scheduler", "generations", "
 DIGEST_BASELINE: dict[str, Any] = {
     "estimator": DEFAULT_FAMILY, "regime": "all", "scenario_set": "train", "scenarios_count": 3,
     "scenario_duration": 60.0, "dt": 0.03, "objective": "positions_mae", "aggregate": "mean",
-    "strategy": DEFAULT_STRATEGY, "seed": 1, "seed_handset": True, "hall_of_fame": 10, "racing": "off",
+    "strategy": "ga", "seed": 1, "seed_handset": True, "hall_of_fame": 10, "racing": "off",
     "racing_keep": 0.5, "logs_dir": "",
 }
 #: Run settings added to run format 2 later, with the value a settings file without them means.
@@ -189,7 +189,7 @@ class RunSettings:
             if key not in known:
                 raise ConfigError(f"{source}: [run] unknown key {key!r}")
         run = {**ADDED_LATER, **run}  # a file from before a setting existed ran without it
-        strategy = run.get("strategy", DEFAULT_STRATEGY)
+        strategy = run.get("strategy", DIGEST_BASELINE["strategy"])
         tables = data.get("strategy", {})
         if not isinstance(tables, dict) or set(tables) - {strategy} or not isinstance(tables.get(strategy, {}), dict):
             raise ConfigError(f"{source}: [strategy] holds one table, [strategy.{strategy}]")
