@@ -59,8 +59,9 @@ def frames_scored(folder: Path) -> tuple[int, int]:
 
 
 def measure(name: str, flags: list[str], out: Path, n_jobs: int) -> dict:
+    # The ga: the default strategy when this was measured (runs/racing-bench); niche is now.
     cmd = [sys.executable, "-m", "evo.cli", "evolve", "--regime", "all", "--name", name, "--runs-dir", str(out),
-           "--quiet", "--n-jobs", str(n_jobs), *flags]
+           "--quiet", "--n-jobs", str(n_jobs), "--strategy", "ga", *flags]
     print("$", " ".join(cmd[2:]), flush=True)
     t0 = time.monotonic()
     subprocess.run(cmd, check=True)

@@ -14,7 +14,7 @@ PHASE=${1:-main}
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python}
 MD=runs/RUNS.md
-COMMON="--population 32 --seed 1 --n-jobs 2 --backend loky --objective positions_mae --scenarios-count 3 --scenario-duration 60 --stagnation 15 --quiet"
+COMMON="--strategy ga --population 32 --seed 1 --n-jobs 2 --backend loky --objective positions_mae --scenarios-count 3 --scenario-duration 60 --stagnation 15 --quiet"
 if [ "$PHASE" = main ]; then
 {
   echo "# Real evolution runs"

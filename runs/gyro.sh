@@ -8,16 +8,8 @@ cd "$(dirname "$0")/.."
 . runs/record.sh
 PY=${PYTHON:-python}
 MD=runs/RUNS.md
-COMMON="--population 32 --seed 1 --n-jobs 2 --backend loky --objective positions_mae --scenarios train-noisy+gyro --scenarios-count 3 --scenario-duration 60 --stagnation 15 --generations 40 --time-budget 600 --quiet"
-{
-  echo
-  echo "## Gyro runs (issue 13)"
-  echo
-  echo "Written by runs/gyro.sh (started $(date -u +%Y-%m-%dT%H:%M:%SZ) on $(nproc) cores, git $(git rev-parse --short HEAD))."
-  echo
-  echo "| run | command | wall time (s) | exit | generations | evaluations | best positions_mae (m) |"
-  echo "|---|---|---|---|---|---|---|"
-} >> "$MD"
+COMMON="--strategy ga --population 32 --seed 1 --n-jobs 2 --backend loky --objective positions_mae --scenarios train-noisy+gyro --scenarios-count 3 --scenario-duration 60 --stagnation 15 --generations 40 --time-budget 600 --quiet"
+record_header "Gyro runs (issue 13)" runs/gyro.sh
 for regime in ${REGIMES:-slow fast medium}; do
   record_run "gyro-$regime" $COMMON --regime "$regime"
 done

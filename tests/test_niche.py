@@ -8,21 +8,17 @@ tests/test_search_strategies.py, which every registered strategy passes."""
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from evo.cli import main
 from evo.errors import ConfigError
 from evo.estimator.space import ClimberSpace
 from evo.handset import HANDSET
 from evo.search.cma import CmaEs
 from evo.search.genes import Gene, GeneSpace
 from evo.search.niche import NicheSearch
-from test_search_fixture import without_time  # tests/ is on the path (conftest)
+from test_racing import assert_resumes_byte_identically  # tests/ is on the path (conftest)
 
 CODEC = ClimberSpace(halvings=(4, 16))
 SPACE = CODEC.genes
@@ -128,13 +124,4 @@ def _evolve(runs, name: str) -> list[str]:
 
 
 def test_a_raced_niche_run_killed_mid_run_resumes_byte_identically(tmp_path):
-    assert main(_evolve(tmp_path / "ref", "n")) == 0
-    cmd = [sys.executable, "-m", "evo.cli", *_evolve(tmp_path, "n")]
-    proc = subprocess.run(cmd, env={**os.environ, "EVO_KILL_AT": "after-checkpoint:2"}, capture_output=True)
-    assert proc.returncode == -9, proc.stderr.decode()
-    res = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--resume", str(tmp_path / "n"), "--quiet"],
-                         capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
-    for f in ("evaluations.csv", "hall_of_fame.csv", "best.toml"):
-        assert (tmp_path / "n" / f).read_bytes() == (tmp_path / "ref" / "n" / f).read_bytes(), f
-    assert without_time(tmp_path / "n" / "history.csv") == without_time(tmp_path / "ref" / "n" / "history.csv")
+    assert_resumes_byte_identically(tmp_path, _evolve, "n", "after-checkpoint")

@@ -193,18 +193,25 @@ def test_a_raced_run_is_the_same_on_a_dask_local_cluster(tmp_path):
         assert (tmp_path / "one" / "r" / f).read_bytes() == (tmp_path / "dask" / "r" / f).read_bytes(), f
 
 
-@pytest.mark.parametrize("point", POINTS)
-def test_a_raced_run_killed_at_any_write_point_resumes_byte_identically(tmp_path, point):
-    assert main(_evolve(tmp_path / "ref", "r", "--racing", "halving", "--n-jobs", "1")) == 0
-    cmd = [sys.executable, "-m", "evo.cli", *_evolve(tmp_path, "r", "--racing", "halving", "--n-jobs", "1")]
+def assert_resumes_byte_identically(tmp_path: Path, evolve_args, name: str, point: str) -> None:
+    """``evo evolve`` of ``evolve_args(runs, name)`` killed (SIGKILL) at ``point`` of generation
+    2, then resumed, writes the bytes of an uninterrupted run (the history but its times)."""
+    assert main(evolve_args(tmp_path / "ref", name)) == 0
+    cmd = [sys.executable, "-m", "evo.cli", *evolve_args(tmp_path, name)]
     proc = subprocess.run(cmd, env={**os.environ, "EVO_KILL_AT": f"{point}:2"}, capture_output=True)
     assert proc.returncode == -9, proc.stderr.decode()
-    res = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--resume", str(tmp_path / "r"), "--quiet"],
+    res = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--resume", str(tmp_path / name), "--quiet"],
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     for f in ("evaluations.csv", "hall_of_fame.csv", "best.toml"):
-        assert (tmp_path / "r" / f).read_bytes() == (tmp_path / "ref" / "r" / f).read_bytes(), f
-    assert without_time(tmp_path / "r" / "history.csv") == without_time(tmp_path / "ref" / "r" / "history.csv")
+        assert (tmp_path / name / f).read_bytes() == (tmp_path / "ref" / name / f).read_bytes(), f
+    assert without_time(tmp_path / name / "history.csv") == without_time(tmp_path / "ref" / name / "history.csv")
+
+
+@pytest.mark.parametrize("point", POINTS)
+def test_a_raced_run_killed_at_any_write_point_resumes_byte_identically(tmp_path, point):
+    assert_resumes_byte_identically(
+        tmp_path, lambda runs, name: _evolve(runs, name, "--racing", "halving", "--n-jobs", "1"), "r", point)
 
 
 def test_bad_racing_flags_are_one_clear_line_and_make_no_folder(tmp_path, capsys):
