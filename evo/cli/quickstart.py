@@ -28,7 +28,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default="out/quickstart", metavar="DIR", help="output folder (default: out/quickstart)")
     p.add_argument("--n-jobs", type=int, default=2, help="worker processes (default: 2)")
-    p.add_argument("--generations", type=int, default=4, help="generations to evolve (default: 4)")
+    # 12: with the niche strategy the first 4 generations are its warm-up (2 per niche), whose best
+    # was a hand-set seed; with 12 the run beat it on heldout fast, medium and slow (47 s in all).
+    p.add_argument("--generations", type=int, default=12, help="generations to evolve (default: 12)")
     p.add_argument("--population", type=int, default=12, help="individuals per generation (default: 12)")
     p.add_argument("--duration", type=float, default=20.0, metavar="S", help="seconds per scenario (default: 20)")
     p.add_argument("--seed", type=int, default=0, help="the search's seed (default: 0)")
