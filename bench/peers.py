@@ -210,14 +210,9 @@ def write_rows(path: Path, rows: list[dict]) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-def merge_rows(rows: list[dict], others: list[list[dict]], names: list[Path] = ()) -> list[dict]:
+def merge_rows(rows: list[dict], others: list[list[dict]]) -> list[dict]:
     """``rows`` plus the rows of ``others`` for cases ``rows`` lacks (a benchmark run in two
     folders at once, each writing its own results file, reported together)."""
-    from evo.errors import EvoError
-
-    for name, extra in zip(names, others):
-        if not extra and not Path(name).exists():
-            raise EvoError(f"{name}: no such results file")
     seen = {case_key(r) for r in rows}
     out = list(rows)
     for extra in others:
@@ -359,22 +354,18 @@ def main(argv: list[str] | None = None) -> int:
     if bad or args.seeds < 1:
         print(f"peers: --regimes must be among {', '.join(REGIMES)} (got {bad}) and --seeds >= 1", file=sys.stderr)
         return 2
-    if not args.report_only:
-        args.out.mkdir(parents=True, exist_ok=True)
-        try:
+    missing = [str(f) for f in args.also if not f.is_file()]
+    if missing:  # refused before a long benchmark runs
+        print(f"peers: {missing[0]}: no such results file (--also)", file=sys.stderr)
+        return 2
+    try:
+        if not args.report_only:
+            args.out.mkdir(parents=True, exist_ok=True)
             rows = run_all(strategies, regimes, args.seeds, budgets[-1], args.count, args.duration, args.n_jobs,
                            args.batch, args.out, log=lambda m: print(m, file=sys.stderr, flush=True))
-        except EvoError as exc:
-            print(f"peers: {exc}", file=sys.stderr)
-            return 2
-    else:
-        try:
+        else:
             rows = read_rows(args.out / "results.csv")
-        except EvoError as exc:
-            print(f"peers: {exc}", file=sys.stderr)
-            return 2
-    try:
-        rows = merge_rows(rows, [read_rows(f) for f in args.also], args.also)
+        rows = merge_rows(rows, [read_rows(f) for f in args.also])
     except EvoError as exc:
         print(f"peers: {exc}", file=sys.stderr)
         return 2

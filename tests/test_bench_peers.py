@@ -81,11 +81,21 @@ def test_rows_of_another_results_file_join_the_report_without_replacing_any(tmp_
     mine = [row, {**row, "seed": 1}]
     theirs = [{**row, "scores": [0.1, 0.1], "best": 0.1}, {**row, "strategy": "niche", "best": 0.4, "scores": [0.4]}]
     peers.write_rows(tmp_path / "other.csv", theirs)
-    merged = peers.merge_rows(mine, [peers.read_rows(tmp_path / "other.csv")], [tmp_path / "other.csv"])
+    merged = peers.merge_rows(mine, [peers.read_rows(tmp_path / "other.csv")])
     assert [(r["strategy"], int(r["seed"]), float(r["best"])) for r in merged] == [
         ("ga", 0, 0.5), ("ga", 1, 0.5), ("niche", 0, 0.4)]
-    with pytest.raises(Exception, match="nope.csv: no such results file"):
-        peers.merge_rows(mine, [[]], [tmp_path / "nope.csv"])
+
+
+def test_a_missing_also_file_is_refused_before_anything_runs(tmp_path, capsys, monkeypatch):
+    peers = load_peers()
+
+    def refuse(*a, **k):
+        raise AssertionError("the benchmark ran")
+
+    monkeypatch.setattr(peers, "run_all", refuse)
+    assert peers.main(["--out", str(tmp_path / "out"), "--also", str(tmp_path / "nope.csv")]) == 2
+    assert "nope.csv: no such results file" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
 
 
 def test_evo_variant_names_set_parameters():
