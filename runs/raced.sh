@@ -5,4 +5,4 @@
 # one after another. Appends the commands and wall times to runs/RUNS.md and exports each
 # best config. The unraced runs/fast, medium, slow and all stay as they were made. The ga was
 # the default then; since the niche default (runs/niche.sh) it is named here.
-exec env "$(dirname "$0")/rerun.sh" raced "Raced runs: the defaults since issue 12 (runs/raced.sh)" --strategy ga
+exec "$(dirname "$0")/rerun.sh" raced "Raced runs: the defaults since issue 12 (runs/raced.sh)" --strategy ga

@@ -59,12 +59,13 @@ def test_warm_up_in_turn_then_the_leader_with_the_others_share():
 def test_the_leader_is_compared_at_equal_effort():
     s = NicheSearch(SPACE, seed=0, warmup=1, share=0.2)
     # niche 0 has had 10 evaluations (best 0.5), niche 1 has had 40: 0.9 at 10, then 0.1.
-    s.evals, s.curves = [10, 40], [[(10, 0.5)], [(10, 0.9), (20, 0.8), (30, 0.2), (40, 0.1)]]
+    s.curves = [[(10, 0.5)], [(10, 0.9), (20, 0.8), (30, 0.2), (40, 0.1)]]
+    assert s.evals == [10, 40]
     assert s.best_at(1, 10) == 0.9 and s.best_at(1, 35) == 0.2 and math.isinf(s.best_at(0, 5))
     assert s.next_niche() == 0          # at 10 evaluations each, niche 0 is ahead
     s.curves[1][0] = (10, 0.4)
     assert s.next_niche() == 1          # now niche 1 is ahead at equal effort ...
-    s.evals, s.curves[0] = [5, 40], [(5, 0.5)]
+    s.curves[0] = [(5, 0.5)]
     s.curves[1] = [(5, 0.4), (40, 0.1)]
     assert s.next_niche() == 0          # ... but niche 0 has had less than its share (5 < 0.2 * 45)
 

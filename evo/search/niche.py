@@ -66,7 +66,7 @@ class NicheSearch(Strategy):
     def _setup(self) -> None:
         space = self.space
         self.fixed = np.array([space.index(n) for n in space.niche], dtype=int)
-        self.free = np.array([i for i in range(space.dim) if i not in set(self.fixed.tolist())], dtype=int)
+        self.free = np.setdiff1d(np.arange(space.dim), self.fixed)
         sub = GeneSpace(tuple(space.genes[i] for i in self.free))
         #: each niche's values of the niche genes (choice indices), in order
         self.values = [np.array(v, dtype=float) for v in
@@ -77,10 +77,13 @@ class NicheSearch(Strategy):
         seeds = self.rng.integers(0, 2**63 - 1, size=len(self.values))
         self.niches = [CmaEs(sub, seed=int(s), hall_of_fame=1, seeds=self._seeds_of(v), **inner)
                        for s, v in zip(seeds, self.values)]
-        self.evals = [0] * len(self.niches)
         #: per niche: (evaluations so far, best so far) after each of its generations
         self.curves: list[list[tuple[int, float]]] = [[] for _ in self.niches]
-        self.asked: int | None = None
+
+    @property
+    def evals(self) -> list[int]:
+        """Evaluations each niche has had."""
+        return [c[-1][0] if c else 0 for c in self.curves]
 
     def _seeds_of(self, values: np.ndarray) -> np.ndarray:
         if not len(self.seeds):
@@ -100,15 +103,17 @@ class NicheSearch(Strategy):
         return best
 
     def next_niche(self) -> int:
-        """The niche the next generation goes to (a pure function of what was told)."""
+        """The niche the next generation goes to: a pure function of what was told, so the
+        same between an ``ask`` and its ``tell``."""
         gens = [len(c) for c in self.curves]
         if min(gens) < self.warmup:
             return int(np.argmin(gens))          # warm-up in turn (lowest index first on ties)
-        effort = min(self.evals)
+        evals = self.evals
+        effort = min(evals)
         leader = min(range(len(self.niches)), key=lambda k: (self.best_at(k, effort), k))
         others = [k for k in range(len(self.niches)) if k != leader]
-        if others and sum(self.evals[k] for k in others) < self.share * sum(self.evals):
-            return min(others, key=lambda k: (self.evals[k], k))
+        if others and sum(evals[k] for k in others) < self.share * sum(evals):
+            return min(others, key=lambda k: (evals[k], k))
         return leader
 
     # the strategy -------------------------------------------------------------------------
@@ -122,23 +127,20 @@ class NicheSearch(Strategy):
         out = np.empty((n, self.space.dim))
         out[:, self.free] = sub
         out[:, self.fixed] = self.values[k]
-        self.asked = k
         return out
 
     def _internal_tell(self, genomes: np.ndarray, scores: np.ndarray) -> None:
-        k, self.asked = self.asked, None
+        k = self.next_niche()                     # the niche asked: nothing was told since
         self.niches[k].tell(list(genomes[:, self.free]), list(scores))
-        self.evals[k] += len(scores)
-        prev = self.curves[k][-1][1] if self.curves[k] else math.inf
-        self.curves[k].append((self.evals[k], min(prev, float(np.min(scores)))))
+        n, prev = self.curves[k][-1] if self.curves[k] else (0, math.inf)
+        self.curves[k].append((n + len(scores), min(prev, float(np.min(scores)))))
 
     def _internal_state(self) -> dict[str, Any]:
-        return {"niches": [s.state_dict() for s in self.niches], "evals": list(self.evals),
-                "curves": [[[n, b] for n, b in c] for c in self.curves], "asked": self.asked}
+        return {"niches": [s.state_dict() for s in self.niches],
+                "curves": [[[n, b] for n, b in c] for c in self.curves]}
 
     def _load_internal_state(self, state: dict[str, Any]) -> None:
+        # Checkpoints written before this also hold "evals" and "asked": both follow from "curves".
         for s, st in zip(self.niches, state["niches"]):
             s.load_state_dict(st)
-        self.evals = [int(v) for v in state["evals"]]
         self.curves = [[(int(n), float(b)) for n, b in c] for c in state["curves"]]
-        self.asked = None if state["asked"] is None else int(state["asked"])
