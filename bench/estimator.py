@@ -4,11 +4,13 @@ same config without it, on one stream with MotionPlus rates (issue 13: within 30
 kalman family's filter (compiled, one core, on the same scenario); and of the simulator.
 
     python bench/estimator.py [--duration 60] [--reference-frames 120] [--config TOML] [--kalman TOML]
-        [--kalman-gyro TOML]
+        [--kalman-gyro TOML] [--kalman-bank TOML]
 
 The kalman filter also runs with and without its gyro measurement on one stream with gyros
 (the climber's gyro stream: the scenario with training gyro noise and a 1-s calibration lead-in);
-issue 13's target is the gyro form within 30 % of the speed without.
+issue 13's target is the gyro form within 30 % of the speed without. The kalman filter's
+hypothesis bank (issue 11; evo.estimator.kalman.bank) runs next to its single filter (the same
+config with ``hypotheses = 1``) on the kernel's stream.
 
 The kernel runs on one core (numba, compiled before timing); the reference runs on the
 first --reference-frames frames of the same scenario (it is slow). Each rate is the best of
@@ -48,6 +50,8 @@ def main() -> None:
     ap.add_argument("--config", help="estimator config TOML (default: the thesis's initial hand-set config)")
     ap.add_argument("--kalman", help="kalman config TOML (default: KalmanConfig())")
     ap.add_argument("--kalman-gyro", help="kalman gyro config TOML (default: gyro_config() of --kalman)")
+    ap.add_argument("--kalman-bank", help="kalman config TOML with a bank (default: --kalman with 4 hypotheses, "
+                    "a twin search every 20 frames)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sim-seconds", type=float, default=30000.0, help="scenario seconds for the simulator rate")
     args = ap.parse_args()
@@ -78,10 +82,17 @@ def main() -> None:
     kf.run(t[:3], obs[:3])  # compile (or load the cache) before timing
     kf_rate = best_rate(lambda: kf.run(t, obs), len(t), args.repeats)
     kref = None
-    if not (kcfg.candidates or kcfg.bias):  # the plain filter has neither
+    if not (kcfg.candidates or kcfg.bias or kcfg.hypotheses > 1):  # the plain filter has none of them
         from evo.estimator.kalman import reference as kalman_reference
         kn = min(args.reference_frames, len(t))
         kref = best_rate(lambda: kalman_reference.estimate(t[:kn], obs[:kn], kcfg, sc.geometry), kn, 1)
+
+    # the hypothesis bank against its own single filter
+    bcfg = load_kalman_config(args.kalman_bank) if args.kalman_bank else replace(kcfg, hypotheses=4, spawn_every=20)
+    kb, ks = KalmanEstimator(bcfg, sc.geometry), KalmanEstimator(replace(bcfg, hypotheses=1), sc.geometry)
+    kb.run(t[:3 * bcfg.spawn_every], obs[:3 * bcfg.spawn_every])  # compiles the twin search too
+    kb_rate = best_rate(lambda: kb.run(t, obs), len(t), args.repeats)
+    ks_rate = best_rate(lambda: ks.run(t, obs), len(t), args.repeats)
 
     # the same filter with and without the gyro measurement, on one stream with gyros
     gcfg = load_kalman_config(args.kalman_gyro) if args.kalman_gyro else gyro_config(kcfg)
@@ -111,6 +122,8 @@ def main() -> None:
           f"{kcfg.iterations} iteration(s), one core; {kf_rate / k_rate:.2f} x the kernel)")
     if kref is not None:
         print(f"kalman ref {kref:12,.1f} frames/s   ({kn} frames, plain numpy; ratio {kf_rate / kref:,.0f} x)")
+    print(f"kalman bank{kb_rate:12,.0f} frames/s   ({bcfg.hypotheses} hypotheses, a twin search every "
+          f"{bcfg.spawn_every} frames; {kb_rate / ks_rate:.2f} x its single filter, {ks_rate:,.0f} frames/s)")
     print(f"kalman -g  {kp_rate:12,.0f} frames/s   ({len(gf.t)} frames with gyros, the gyro config without its gyro)")
     print(f"kalman +g  {kg_rate:12,.0f} frames/s   (same stream, gyro measurement"
           f"{' and gyro biases' if gcfg.gyro_bias else ''}; {kg_rate / kp_rate:.2f} x without)")

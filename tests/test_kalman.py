@@ -128,7 +128,7 @@ def test_a_good_candidate_start_wins_the_map_cost(scenario):
         k._start(float(t[0]), obs[0])
         out = np.empty((len(t), 7))
         run_filter(t, obs, np.zeros_like(obs), False, k._x, k._p, k._mem, k._q, k._r, k._nd, 0, 2, 2, -39.0,
-                   38.9, True, k._lower, k._upper, False, k._arm, truth, use, 1.0, out)
+                   38.9, True, k._lower, k._upper, False, k._arm, truth, use, 1.0, out, np.zeros(len(t)))
         errs.append(error_sums(truth, out, scenario.geometry).value("positions", "mae"))
     assert errs[1] < 0.75 * errs[0]
 

@@ -28,9 +28,14 @@ TOML form (a top-level ``family = "kalman"`` names the family; ``[provenance]`` 
     gyro_bias_walk = 0.001    # rad/s per √s
     calibration = 1.0         # seconds of the calibration pose (start = "calibration")
     calibration_angle = 0.05  # the start's angle deviation after the calibration pose
+    hypotheses = 1            # a bank of filters on the static twins (1: one filter)
+    spawn_every = 10          # frames between the bank's twin searches
+    spawn_starts = 8          # random starts of each search
+    spawn_distance = 0.05     # m: a twin this far from every filter gets one of its own
+    forget = 0.9              # per-frame discount of a filter's prediction misfit
 
-Every key from ``gyro`` on is optional, and its default is the filter without gyros, so
-every kalman config file written before them loads and means what it meant. Every
+Every key from ``gyro`` on is optional, and its default is the filter without gyros (or
+without a bank), so every kalman config file written before them loads and means what it meant. Every
 deviation must be a positive number; errors name the file and the key.
 """
 
@@ -77,6 +82,11 @@ SCHEMA: dict[str, dict[str, Any]] = {
         "gyro_bias_walk": (_deviation, False),
         "calibration": (Interval(0.0, 60.0, lo_open=True), False),
         "calibration_angle": (_deviation, False),
+        "hypotheses": (Interval(1, 16, integer=True), False),
+        "spawn_every": (Interval(1, 10_000, integer=True), False),
+        "spawn_starts": (Interval(1, 1000, integer=True), False),
+        "spawn_distance": (Interval(0.0, 10.0, lo_open=True), False),
+        "forget": (Interval(0.0, 1.0, lo_open=True), False),
     },
 }
 
@@ -119,6 +129,14 @@ class KalmanConfig:
             (rad/s per √s).
         calibration: seconds of calibration pose at the stream's start (start = "calibration").
         calibration_angle: the angles' start deviation after the calibration pose (rad).
+        hypotheses: how many filters the bank of :mod:`evo.estimator.kalman.bank` keeps
+            (1: a single filter, no bank).
+        spawn_every: frames between the bank's searches for static twins of the leader's pose.
+        spawn_starts: random starts of each search.
+        spawn_distance: a twin farther than this (heading-aligned end-point MAE, m) from
+            every filter of the bank starts a filter of its own.
+        forget: the per-frame discount of each filter's prediction misfit, by which the bank
+            ranks them (0.9: about the last ten frames count).
     """
 
     process: tuple[float, ...] = (338.0, 32.4, 31.1, 44.7, 23.5, 13.7, 13.8)
@@ -143,6 +161,11 @@ class KalmanConfig:
     gyro_bias_walk: float = 0.001
     calibration: float = 1.0
     calibration_angle: float = 0.05
+    hypotheses: int = 1
+    spawn_every: int = 10
+    spawn_starts: int = 8
+    spawn_distance: float = 0.05
+    forget: float = 0.9
     provenance: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
@@ -213,7 +236,7 @@ def _body(c: KalmanConfig) -> dict[str, Any]:
             "init_rate": c.init_rate, "init_accel": c.init_accel, "state": c.state,
             "iterations": c.iterations, "saturation": c.saturation, "start": c.start, "clamp": c.clamp,
             "candidates": c.candidates, "candidate_prior": c.candidate_prior, "bias": c.bias, "bias_init": c.bias_init,
-            "bias_walk": c.bias_walk, **_gyro_body(c)}
+            "bias_walk": c.bias_walk, **_optional_body(c, GYRO_KEYS), **_optional_body(c, BANK_KEYS)}
 
 
 #: The keys added for gyros (issue 13) and their defaults.
@@ -221,15 +244,17 @@ GYRO_KEYS: tuple[str, ...] = ("gyro", "gyro_measurement", "gyro_bias", "gyro_bia
                               "calibration", "calibration_angle")
 
 
-def _gyro_body(c: KalmanConfig) -> dict[str, Any]:
-    """The gyro keys, written only when one differs from its default: a config without
-    gyros writes the very file it wrote before them."""
-    body = {k: getattr(c, k) for k in GYRO_KEYS}
-    body["gyro_measurement"] = list(c.gyro_measurement)
+#: The keys of the hypothesis bank (issue 11) and their defaults.
+BANK_KEYS: tuple[str, ...] = ("hypotheses", "spawn_every", "spawn_starts", "spawn_distance", "forget")
+
+
+def _optional_body(c: KalmanConfig, keys: tuple[str, ...]) -> dict[str, Any]:
+    """A group of optional keys, written only when one differs from its default: a config
+    without gyros (or without a bank) writes the very file it wrote before them."""
     default = KalmanConfig.__dataclass_fields__
-    if all(getattr(c, k) == default[k].default for k in GYRO_KEYS):
+    if all(getattr(c, k) == default[k].default for k in keys):
         return {}
-    return body
+    return {k: list(v) if isinstance(v := getattr(c, k), tuple) else v for k in keys}
 
 
 SENSORS: tuple[str, ...] = ("upper", "fore", "hand")

@@ -26,6 +26,7 @@ from evo.arm.sensor import dequantise
 from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
 from evo.estimator.estimator import Estimator
 from evo.estimator.family import gyro_rows, require_gyro, stream_frame
+from evo.estimator.kalman.bank import SPAWN_SEED, far_twins, twins
 from evo.estimator.kalman.config import KalmanConfig
 from evo.estimator.kalman.filter import M_N, M_REPAIRS, SAT_DROP, SAT_KEEP, SAT_ONESIDED, run_filter
 from evo.estimator.kalman.model import arm_numbers
@@ -85,11 +86,25 @@ class KalmanEstimator:
         self._gsum = np.zeros((3, 3))
         self._gcount = np.zeros((3, 3))
         self._goffset = np.zeros((3, 3))
+        # the hypothesis bank (config.hypotheses > 1): [x, p, mem] per filter, their scores
+        self._bank: list[list[np.ndarray]] = []
+        self._scores: list[float] = []
+        self._dropped_repairs = 0
+        self._bank_frames = 0
+        self._rng = np.random.default_rng(SPAWN_SEED)
 
     @property
     def repairs(self) -> int:
-        """How often the covariance had to be made positive definite again (or the state restarted)."""
+        """How often the covariance had to be made positive definite again (or the state
+        restarted), summed over every filter of the bank, dropped ones included."""
+        if self._bank:
+            return self._dropped_repairs + int(sum(h[2][M_REPAIRS] for h in self._bank))
         return int(self._mem[M_REPAIRS])
+
+    @property
+    def hypotheses(self) -> int:
+        """How many filters the bank holds now (1 without a bank)."""
+        return max(len(self._bank), 1)
 
     def _start(self, t: float, readings: np.ndarray) -> None:
         c = self.config
@@ -145,10 +160,63 @@ class KalmanEstimator:
                 self._candidates.run(t, readings)
         else:
             cand = np.zeros((len(t), 7))
-        run_filter(t, readings, g, has, self._x, self._p, self._mem, self._q, self._r, self._nd, self._nb,
-                   c.iterations, _SAT[c.saturation], SAT_LOW, SAT_HIGH, c.clamp, self._lower, self._upper,
-                   self.geometry.side == "right", self._arm, cand, c.candidates, c.candidate_prior, out[k0:])
+        if c.hypotheses > 1:
+            self._run_bank(t, readings, g, has, cand, out[k0:])
+        else:
+            self._run_one(self._x, self._p, self._mem, t, readings, g, has, cand, out[k0:], np.zeros(len(t)))
         return out
+
+    def _run_one(self, x, p, mem, t, readings, g, has, cand, out, nis) -> None:
+        c = self.config
+        run_filter(t, readings, g, has, x, p, mem, self._q, self._r, self._nd, self._nb,
+                   c.iterations, _SAT[c.saturation], SAT_LOW, SAT_HIGH, c.clamp, self._lower, self._upper,
+                   self.geometry.side == "right", self._arm, cand, c.candidates, c.candidate_prior, out, nis)
+
+    def _run_bank(self, t, readings, g, has, cand, out) -> None:
+        """The hypothesis bank of :mod:`evo.estimator.kalman.bank`, frame by frame (so a
+        stream fed in pieces gives the bits of one batch)."""
+        c = self.config
+        if not self._bank:
+            self._bank, self._scores = [[self._x, self._p, self._mem]], [0.0]
+        one, nis = np.empty((1, 7)), np.empty(1)
+        for k in range(len(t)):
+            rows = slice(k, k + 1)
+            best, best_score = 0, np.inf
+            for i, (x, p, mem) in enumerate(self._bank):
+                self._run_one(x, p, mem, t[rows], readings[rows], g[rows], has, cand[rows], one, nis)
+                self._scores[i] = c.forget * self._scores[i] + float(nis[0])
+                if self._scores[i] < best_score:  # ties: the older filter
+                    best, best_score = i, self._scores[i]
+            out[k] = self._bank[best][0][:7]
+            self._bank_frames += 1
+            if self._bank_frames % c.spawn_every == 0:
+                self._spawn(best)
+
+    def _spawn(self, best: int) -> None:
+        """New filters on the leader's far static twins; then the worst dropped, never the leader."""
+        c = self.config
+        leader = self._bank[best]
+        found = twins(leader[0][:7], self._arm, self._lower, self._upper, c.spawn_starts, self._rng)
+        held = [h[0][:7] for h in self._bank]
+        for pose in far_twins(found, held, self.geometry, c.spawn_distance):
+            x, p, mem = leader[0].copy(), leader[1].copy(), leader[2].copy()
+            x[:7] = pose
+            x[7:7 * self._nd] = 0.0
+            mem[M_REPAIRS] = 0
+            devs = [c.init_angle, c.init_rate, c.init_accel][: self._nd]
+            m = 7 * self._nd
+            p[:m, :] = 0.0
+            p[:, :m] = 0.0
+            p[:m, :m] = np.diag(np.repeat(np.square(devs), 7))
+            self._bank.append([x, p, mem])
+            self._scores.append(self._scores[best])
+        while len(self._bank) > c.hypotheses:
+            order = sorted(range(len(self._bank)), key=lambda i: (-self._scores[i], -i))
+            worst = next(i for i in order if i != best)
+            self._dropped_repairs += int(self._bank[worst][2][M_REPAIRS])
+            del self._bank[worst], self._scores[worst]
+            if worst < best:
+                best -= 1
 
     def step(self, t: float, readings: np.ndarray, gyro: np.ndarray | None = None) -> np.ndarray:
         """Estimate the pose at time t from this frame's readings (3, 3) in m/s² and, with a

@@ -251,7 +251,7 @@ def _work(lo_n, m):
 
 @_jit
 def run_filter(t, z_all, g_all, has_gyro, x, p, mem, q, r_dev, nd, nrb, iterations, sat_mode, sat_lo, sat_hi,
-               clamp, lower, upper, mirror, arm, candidates, use_candidates, prior_weight, out):
+               clamp, lower, upper, mirror, arm, candidates, use_candidates, prior_weight, out, nis):
     """Filter frames t (N,), readings z_all (N, 3, 3) and, with ``has_gyro``, gyro rates
     g_all (N, 3, 3; NaN: none) from state x (n,), covariance p (n, n) and memory mem (last t,
     frames, repairs); writes angles out (N, 7) and updates x, p, mem. ``nrb`` (0 or 9) is the
@@ -259,7 +259,11 @@ def run_filter(t, z_all, g_all, has_gyro, x, p, mem, q, r_dev, nd, nrb, iteratio
     The first frame ever (mem[M_N] == 0) is an update of the given start, without a prediction.
     With ``use_candidates``, each frame's update is also started from candidates[k] (angles;
     rates and accelerations from the prediction) and the start of lower cost is kept: the
-    data misfit Σ (z - h)²/r² plus ``prior_weight`` times the prior's (1: the MAP cost)."""
+    data misfit Σ (z - h)²/r² plus ``prior_weight`` times the prior's (1: the MAP cost).
+    nis (N,) receives each frame's misfit of the *prediction*, Σ (z - h(x⁻))²/r² over the
+    readings that are not at a rail and the finite gyro rates: how well this state's motion
+    foresaw the frame (what :mod:`evo.estimator.kalman.bank` ranks hypotheses by); it reads
+    the state and changes nothing."""
     n = x.shape[0]
     lo_n = np.zeros((n, n))
     w9 = _work(lo_n, 9)
@@ -297,6 +301,15 @@ def run_filter(t, z_all, g_all, has_gyro, x, p, mem, q, r_dev, nd, nrb, iteratio
             mem[M_REPAIRS] += 1
             cholesky(p, lo_n)
         xp[:] = x
+        _measure(xp, nd, nrb, arm, w.scratch, w.h3, w.h)
+        miss = 0.0
+        for r in range(m):
+            if r < 9 and (zraw[r] >= sat_hi or zraw[r] <= sat_lo):
+                continue
+            if math.isfinite(z[r]):
+                e = (z[r] - w.h[r]) / r_dev[r // 3]
+                miss += e * e
+        nis[k] = miss
         if use_candidates:
             xc[:] = xp
             for j in range(7):

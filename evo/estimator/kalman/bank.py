@@ -1,0 +1,137 @@
+"""A bank of Kalman hypotheses on the poses the readings cannot tell apart (thesis:
+"Future work"; issue 11; docs/model.md "Static twins and the hypothesis bank").
+
+Gravity fixes each unit's frame only up to a turn about the vertical. For the upper arm that
+turn is the whole arm's heading; the forearm's frame then follows from the elbow's one angle;
+but the hand hangs from the forearm on a three-angle wrist, so its turn about the vertical is
+a free parameter of the static readings (within the joint limits), and other branches exist
+too. These *static twins* differ only in the dynamic part of the readings, which slow motion
+keeps small. One filter follows one pose; the bank keeps the twins alive as filters of their
+own and lets the prediction misfit, accumulated over frames, choose among them.
+
+The bank keeps up to ``hypotheses`` filters. Every ``spawn_every`` frames it solves the
+static readings of the leading filter's pose from ``spawn_starts`` random poses (one seeded
+generator per stream: a stream's bits do not depend on how it is fed) and starts a new filter
+on each twin that lies farther than ``spawn_distance`` (heading-aligned end-point distance,
+m) from every filter it has; it then drops the worst until ``hypotheses`` are left (never the
+leader). Each filter's score is its prediction misfit (``nis`` of
+:func:`~evo.estimator.kalman.filter.run_filter`) discounted by ``forget`` per frame; the
+estimate of a frame is the angles of the filter of least score. All causal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from evo.arm.geometry import ArmGeometry
+from evo.arm.kinematics import end_points
+from evo.estimator.kalman.model import readings
+from evo.jit import jit as _jit  # noqa: E402  (the cache decision is evo.jit's)
+
+#: The generator seed of each stream's spawns (reset with the stream).
+SPAWN_SEED = 20261214
+#: A static solve that ends within this misfit (m/s², Euclidean over the nine readings) is a twin.
+TWIN_MISFIT = 1e-3
+_STEP = 1e-6
+
+
+@_jit
+def _static(a, arm, scratch, z, out):
+    readings(a, z, z, arm, scratch, out)
+
+
+@_jit
+def static_solve(target, a, lower, upper, arm, iterations):
+    """Damped Gauss–Newton, projected on the limits, of the static readings of angles ``a``
+    (7,, changed in place) against ``target`` (3, 3) of a left arm; returns the final misfit
+    (Euclidean norm over the nine readings, m/s²)."""
+    scratch = np.zeros((3, 3, 3))
+    z = np.zeros(7)
+    h = np.zeros((3, 3))
+    hp = np.zeros((3, 3))
+    jac = np.zeros((9, 7))
+    r = np.zeros(9)
+    trial = np.zeros(7)
+    damping = 1e-3
+    _static(a, arm, scratch, z, h)
+    cost = 0.0
+    for i in range(9):
+        r[i] = target[i // 3, i % 3] - h[i // 3, i % 3]
+        cost += r[i] * r[i]
+    for _ in range(iterations):
+        for c in range(7):
+            keep = a[c]
+            a[c] = keep + _STEP
+            _static(a, arm, scratch, z, hp)
+            a[c] = keep
+            for i in range(9):
+                jac[i, c] = (hp[i // 3, i % 3] - h[i // 3, i % 3]) / _STEP
+        jtj = jac.T @ jac
+        jtr = jac.T @ r
+        improved = False
+        for _try in range(8):
+            m = jtj.copy()
+            for c in range(7):
+                m[c, c] += damping * (1.0 + jtj[c, c])
+            d = np.linalg.solve(m, jtr)
+            for c in range(7):
+                trial[c] = min(max(a[c] + d[c], lower[c]), upper[c])
+            _static(trial, arm, scratch, z, hp)
+            new = 0.0
+            for i in range(9):
+                e = target[i // 3, i % 3] - hp[i // 3, i % 3]
+                new += e * e
+            if new < cost:
+                a[:] = trial
+                h[:, :] = hp
+                cost = new
+                for i in range(9):
+                    r[i] = target[i // 3, i % 3] - h[i // 3, i % 3]
+                damping = max(damping * 0.3, 1e-9)
+                improved = True
+                break
+            damping *= 10.0
+        if not improved or cost < 1e-20:
+            break
+    return np.sqrt(cost)
+
+
+def static_readings(angles: np.ndarray, arm: np.ndarray) -> np.ndarray:
+    """``O_nᵀ g`` (3, 3) of a left arm at rest with these angles."""
+    out = np.zeros((3, 3))
+    _static(np.ascontiguousarray(angles, float), arm, np.zeros((3, 3, 3)), np.zeros(7), out)
+    return out
+
+
+def twins(angles: np.ndarray, arm: np.ndarray, lower: np.ndarray, upper: np.ndarray, starts: int,
+          rng: np.random.Generator, iterations: int = 40) -> list[np.ndarray]:
+    """Poses inside the limits with the static readings of ``angles``, solved from ``starts``
+    random poses (drawn from ``rng``); the truth itself may be among them."""
+    target = static_readings(angles, arm)
+    found = []
+    for x0 in lower + (upper - lower) * rng.random((starts, 7)):
+        a = x0.copy()
+        if static_solve(target, a, lower, upper, arm, iterations) < TWIN_MISFIT:
+            found.append(a)
+    return found
+
+
+def far_twins(candidates: list[np.ndarray], held: list[np.ndarray], geometry: ArmGeometry,
+              distance: float) -> list[np.ndarray]:
+    """The candidates farther than ``distance`` (aligned end-point MAE, m) from every pose in
+    ``held`` and from each other (earlier ones first)."""
+    # here: evo.fitness imports the estimators
+    from evo.fitness.aligned import heading_angles, rotate_about_vertical
+    if not candidates:
+        return []
+    ends = end_points(np.array([*held, *candidates]), geometry)  # one kinematics call
+    kept = list(range(len(held)))
+    out = []
+    for i, c in enumerate(candidates, start=len(held)):
+        others = ends[kept]
+        mine = np.repeat(ends[i][None], len(kept), 0)
+        turned = rotate_about_vertical(mine, heading_angles(others, mine))
+        if np.linalg.norm(turned - others, axis=2).mean(axis=1).min() > distance:
+            out.append(c)
+            kept.append(i)
+    return out

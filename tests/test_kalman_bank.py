@@ -1,0 +1,107 @@
+"""The Kalman filter's hypothesis bank (evo.estimator.kalman.bank; issue 11): the static
+twins it spawns on really have the leader's gravity readings, it is causal and streams to
+the bits of a batch, it is deterministic, it never holds more filters than asked, and its
+keys are validated and written only when used. What it buys is measured, not tested
+(docs/model.md "Static twins and the hypothesis bank")."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from evo.arm.geometry import DEFAULT_GEOMETRY
+from evo.arm.kinematics import sensor_readings
+from evo.errors import ConfigError
+from evo.estimator.kalman import KalmanConfig, KalmanEstimator, dumps_kalman_config, load_kalman_config
+from evo.estimator.kalman.bank import far_twins, twins
+from evo.estimator.kalman.config import BANK_KEYS
+from evo.estimator.kalman.model import arm_numbers
+from evo.fitness.aligned import aligned_frame_errors
+from evo.fitness.scenario import NoiseSpec, ScenarioSpec
+
+BANK = replace(KalmanConfig(), hypotheses=3)
+LOWER, UPPER = np.array(DEFAULT_GEOMETRY.limits.lower), np.array(DEFAULT_GEOMETRY.limits.upper)
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return ScenarioSpec(seed=11, regime="slow", duration=12.0, noise=NoiseSpec(idle_noise=0.7)).simulate()
+
+
+def static(angles: np.ndarray) -> np.ndarray:
+    z = np.zeros((1, 7))
+    return sensor_readings(angles[None], z, z, DEFAULT_GEOMETRY)[0]
+
+
+def test_twins_have_the_gravity_readings_of_the_pose_and_other_end_points():
+    pose = np.array([-0.8, 1.0, 0.3, 1.2, 0.4, 0.3, 0.2])
+    found = twins(pose, arm_numbers(DEFAULT_GEOMETRY), LOWER, UPPER, 8, np.random.default_rng(0))
+    assert len(found) >= 2
+    for twin in found:  # checked with the simulator's own sensor model
+        assert np.abs(static(twin) - static(pose)).max() < 1e-3
+        assert np.all(twin >= LOWER) and np.all(twin <= UPPER)
+    d, _ = aligned_frame_errors(np.repeat(pose[None], len(found), 0), np.array(found), DEFAULT_GEOMETRY)
+    assert d.mean(axis=1).max() > 0.1
+
+
+def test_far_twins_keeps_only_poses_far_from_the_bank_and_each_other():
+    pose = np.array([-0.8, 1.0, 0.3, 1.2, 0.4, 0.3, 0.2])
+    near = pose + 1e-4
+    far = np.array([0.49, 0.73, -0.12, 1.2, -0.19, -0.92, -0.41])
+    assert [list(p) for p in far_twins([near, far, far + 1e-4], [pose], DEFAULT_GEOMETRY, 0.05)] == [list(far)]
+    assert far_twins([], [pose], DEFAULT_GEOMETRY, 0.05) == []
+
+
+def test_the_bank_streams_to_the_bits_of_a_batch_and_is_causal(scenario):
+    t, obs = scenario.frames.t, scenario.frames.observed
+    k = KalmanEstimator(BANK, scenario.geometry)
+    batch = k.run(t, obs)
+    assert k.hypotheses > 1  # it did spawn
+    k.reset()
+    stream = np.array([k.step(a, b) for a, b in zip(t, obs)])
+    assert np.array_equal(batch, stream)
+    changed = obs.copy()
+    changed[200:] += 3.0
+    assert np.array_equal(k.run(t, changed)[:200], batch[:200])
+    again = KalmanEstimator(BANK, scenario.geometry).run(t, obs)
+    assert np.array_equal(again, batch)  # one seeded generator per stream
+
+
+def test_the_bank_never_holds_more_than_asked_and_stays_finite(scenario):
+    t, obs = scenario.frames.t, scenario.frames.observed.copy()
+    for n in (2, 4):
+        k = KalmanEstimator(replace(BANK, hypotheses=n, spawn_every=3), scenario.geometry)
+        held = []
+        for a, b in zip(t[:150], obs[:150]):
+            k.step(a, b)
+            held.append(k.hypotheses)
+        assert max(held) == n
+    obs[50] = 1e150
+    k = KalmanEstimator(BANK, scenario.geometry)
+    est = k.run(t, obs)
+    assert np.isfinite(est).all() and k.repairs >= 1
+
+
+def test_one_hypothesis_is_the_single_filter_and_writes_no_bank_keys(scenario):
+    t, obs = scenario.frames.t, scenario.frames.observed
+    one = replace(KalmanConfig(), hypotheses=1, spawn_every=3, forget=0.5)
+    assert np.array_equal(KalmanEstimator(one, scenario.geometry).run(t, obs),
+                          KalmanEstimator(KalmanConfig(), scenario.geometry).run(t, obs))
+    text = dumps_kalman_config(KalmanConfig())
+    assert not any(key in text for key in BANK_KEYS)
+    assert all(key in dumps_kalman_config(BANK) for key in BANK_KEYS)
+
+
+@pytest.mark.parametrize("key,value", [
+    ("hypotheses", 0), ("hypotheses", 2.5), ("spawn_every", 0), ("spawn_starts", 0),
+    ("spawn_distance", 0.0), ("forget", 0.0), ("forget", 1.5),
+])
+def test_bad_bank_keys_name_the_file_and_key(tmp_path, key, value):
+    path = tmp_path / "bank.toml"
+    text = dumps_kalman_config(BANK).replace(f"{key} = {getattr(BANK, key)}", f"{key} = {value}")
+    assert f"{key} = {value}" in text
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=rf"bank\.toml: .*{key}"):
+        load_kalman_config(path)
