@@ -5,12 +5,14 @@ named scenario sets (the measurements behind docs/model.md "Kalman family").
         --sets heldout/fast,mocap,sweep
 
 Each line: set/regime, estimator, end-point MAE raw, aligned per frame and aligned by one
-constant turn per stream, heading error (deg), covariance repairs. Nothing is asserted: read the numbers.
+constant turn per stream, heading error (deg), covariance repairs. ``--exact``: the same
+motions read without sensor noise. Nothing is asserted: read the numbers.
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from typing import Sequence
 
 import numpy as np
@@ -19,19 +21,24 @@ from evo.estimator import Estimator, load_config
 from evo.estimator.kalman import KalmanConfig, KalmanEstimator, load_kalman_config
 from evo.fitness.aligned import AlignedSums, aligned_error_sums, constant_heading_mae
 from evo.fitness.metrics import ErrorSums, QUANTITIES, error_sums
-from evo.fitness.scenario import Scenario
+from evo.fitness.scenario import NoiseSpec, Scenario
 from evo.fitness.scenarios import scenario_set
 
 
-def scenarios_of(where: str, count: int | None = None, duration: float | None = None) -> list[Scenario]:
-    """"heldout/fast", "train/slow", "mocap", ... simulated."""
+def scenarios_of(where: str, count: int | None = None, duration: float | None = None,
+                 exact: bool = False) -> list[Scenario]:
+    """"heldout/fast", "train/slow", "mocap", ... simulated; with ``exact``, the same motions
+    and arms sensed without any noise (exact readings, no rounding, no offsets or tilts)."""
     name, _, regime = where.partition("/")
     kw = {}
     if count is not None:
         kw["count"] = count
     if duration is not None:
         kw["duration"] = duration
-    return [s.simulate() for s in scenario_set(name, regime or "all", **kw)]
+    specs = scenario_set(name, regime or "all", **kw)
+    if exact:
+        specs = [replace(s, noise=NoiseSpec(quantise=False)) for s in specs]
+    return [s.simulate() for s in specs]
 
 
 def score(estimator_of, scenarios: Sequence[Scenario]) -> dict[str, float]:
@@ -66,11 +73,12 @@ def main() -> None:
     ap.add_argument("--kalman", action="append", default=[], metavar="TOML")
     ap.add_argument("--climber", action="append", default=[], metavar="TOML")
     ap.add_argument("--sets", default="heldout/fast,heldout/medium,heldout/slow,mocap")
+    ap.add_argument("--exact", action="store_true", help="the sets' motions with exact readings (no sensor noise)")
     args = ap.parse_args()
     ests = {p: kalman(load_kalman_config(p)) for p in args.kalman}
     ests.update({p: climber(p) for p in args.climber})
     for where in args.sets.split(","):
-        scs = scenarios_of(where)
+        scs = scenarios_of(where, exact=args.exact)
         if where == "sweep":  # one line per movement time
             for g in dict.fromkeys(sc.spec.group for sc in scs):
                 part = [sc for sc in scs if sc.spec.group == g]

@@ -31,10 +31,12 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from evo.arm.kinematics import sensor_readings
+from evo.arm.sensor import COUNTS_PER_G, G
 from evo.fitness.aligned import aligned_frame_errors
 from evo.fitness.scenario import NoiseSpec
 from evo.fitness.scenarios import HELDOUT_NOISE, scenario_set
 
+COUNTS_PER_MS2 = COUNTS_PER_G / G  # the WiiMote's scale
 TWIN_RESIDUAL = 1e-5  # m/s²: a solve that lands this close reproduces the gravity directions
 _Z = np.zeros((1, 7))
 
@@ -72,6 +74,14 @@ def twin_distances(angles: np.ndarray, geometry, starts: int, rng: np.random.Gen
             d, _ = aligned_frame_errors(np.repeat(a[None], len(twins), 0), twins, geometry)
             out[k] = d.mean(axis=1).max()
     return out
+
+
+def dynamic_counts(scenario) -> np.ndarray:
+    """Per sensor, the mean size of the readings' dynamic part |O_nᵀ a_n| in counts (the part
+    that tells twins apart)."""
+    f, g = scenario.frames, scenario.geometry.nominal()
+    dyn = sensor_readings(f.angles, f.rates, f.accels, g) - gravity(f.angles, g)
+    return np.linalg.norm(dyn, axis=2).mean(axis=0) * COUNTS_PER_MS2
 
 
 def oracle_errors(scenario, step: int) -> np.ndarray:
@@ -123,11 +133,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     for where in args.sets.split(","):
         specs = specs_of(where, args.count, args.duration)
         rng = np.random.default_rng(args.seed)
-        twins = []
+        twins, dynamic, frames = [], [], 0
         for spec in specs:
             sc = spec.simulate()
             twins.append(twin_distances(sc.frames.angles[::args.step], sc.geometry.nominal(), args.starts, rng))
+            dynamic.append(dynamic_counts(sc) * len(sc.frames.t))
+            frames += len(sc.frames.t)
         print(f"{where}: {len(specs)} streams, every {args.step}th frame; its noise: {specs[0].noise}")
+        print(f"  dynamic part of the readings, mean |O_n^T a_n| (counts; upper arm, forearm, hand): "
+              f"{np.round(np.sum(dynamic, axis=0) / frames, 2)}")
         print(f"  static twin, largest aligned distance from the truth (m): {summary(np.concatenate(twins))}")
         for label, noise in noise_variants().items():
             d = np.concatenate([oracle_errors((dataclasses.replace(s, noise=noise) if noise else s).simulate(),

@@ -105,3 +105,31 @@ def test_bad_bank_keys_name_the_file_and_key(tmp_path, key, value):
     path.write_text(text)
     with pytest.raises(ConfigError, match=rf"bank\.toml: .*{key}"):
         load_kalman_config(path)
+
+
+def test_a_bank_space_fixes_the_bank_and_old_space_files_mean_the_single_filter(tmp_path):
+    from evo.estimator.kalman.space import BANK, KalmanSpace
+    space = KalmanSpace(bank=True)
+    assert all(getattr(space.base, k) == v for k, v in BANK.items())
+    cfg = space.decode(space.seeds()[0])
+    assert cfg.hypotheses == BANK["hypotheses"] and space.decode(space.encode(cfg)) == cfg
+    with pytest.raises(ConfigError, match="hypothesis bank"):
+        space.encode(KalmanConfig())  # a single filter is outside a bank space
+    assert KalmanSpace.from_dict(space.to_dict()) == space
+    old = KalmanSpace().to_dict()
+    assert "bank" not in old and KalmanSpace.from_dict(old).base.hypotheses == 1
+    with pytest.raises(ConfigError, match=r"s\.toml: bank"):
+        KalmanSpace.from_dict({**old, "bank": "yes"}, "s.toml")
+
+
+def test_evolve_searches_the_deviations_of_a_bank(tmp_path):
+    from evo.cli import main
+    from evo.estimator import load_config
+    space = tmp_path / "bank-space.toml"
+    space.write_text('family = "kalman"\nbank = true\n')
+    assert main(["evolve", "--name", "kb", "--estimator", "kalman", "--regime", "slow", "--generations", "2",
+                 "--population", "4", "--scenarios-count", "1", "--scenario-duration", "2", "--runs-dir",
+                 str(tmp_path), "--n-jobs", "1", "--space", str(space), "--quiet"]) == 0
+    assert main(["export", str(tmp_path / "kb"), "-o", str(tmp_path / "kb.toml")]) == 0
+    cfg = load_config(tmp_path / "kb.toml")
+    assert isinstance(cfg, KalmanConfig) and cfg.hypotheses == 4 and cfg.spawn_every == 20

@@ -13,10 +13,15 @@ structure at :func:`~evo.estimator.kalman.config.gyro_config` (gyro measurement,
 calibration start, no gyro-bias states). Without ``gyro`` the space is exactly the one
 before gyros.
 
+With the hypothesis bank (``KalmanSpace(bank=True)``, a space file's ``bank = true``): the same
+genes on the structure plus :data:`BANK` (docs/model.md "Static twins and the hypothesis
+bank"); a space file without the key is the single filter, as every run before the bank.
+
 A space file::
 
     family = "kalman"
     gyro = true         # optional (default false): the gyro genes and the gyro structure
+    bank = true         # optional (default false): the hypothesis bank
     [ranges]            # optional: [low, high] per gene name, replacing the default range
     process_a1 = [1.0, 3000.0]
 """
@@ -34,6 +39,8 @@ from evo.schema import Interval, IsBool, NumberOrRange
 from evo.search.genes import Gene, GeneSpace
 
 _RANGE = NumberOrRange(Interval(0.0, 1e6, lo_open=True))
+#: The bank a ``bank = true`` space fixes: chosen on training data (docs/model.md).
+BANK: dict[str, Any] = {"hypotheses": 4, "spawn_every": 20}
 
 
 def _value(config: KalmanConfig, name: str) -> float:
@@ -54,10 +61,12 @@ class KalmanSpace:
         ranges: (gene, low, high) per gene; with ``gyro`` and the default ranges, those of
             :data:`KALMAN_GENES_WITH_GYRO`.
         gyro: the gyro form (genes of :data:`KALMAN_GYRO_GENES`, structure of :func:`gyro_config`).
+        bank: the structure carries the hypothesis bank :data:`BANK`.
     """
 
     ranges: tuple[tuple[str, float, float], ...] = KALMAN_GENES
     gyro: bool = False
+    bank: bool = False
     genes: GeneSpace = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -71,7 +80,8 @@ class KalmanSpace:
     @property
     def base(self) -> KalmanConfig:
         """The config whose structure (everything but the genes) the space fixes."""
-        return gyro_config() if self.gyro else KalmanConfig()
+        base = gyro_config() if self.gyro else KalmanConfig()
+        return replace(base, **BANK) if self.bank else base
 
     def decode(self, genome: Sequence[float]) -> KalmanConfig:
         g = self.genes.check_genome(genome)
@@ -84,6 +94,7 @@ class KalmanSpace:
         fixed = replace(config, provenance=()).with_genes({n: _value(base, n) for n in self.genes.names})
         if fixed != base:
             form = "gyro form (gyro_config())" if self.gyro else "defaults"
+            form += " with the hypothesis bank" if self.bank else ""
             raise ConfigError(f"this kalman space fixes the filter's structure at the {form}; "
                               "the config differs outside the deviations")
         out = []
@@ -109,6 +120,8 @@ class KalmanSpace:
         out: dict[str, Any] = {"family": FAMILY}
         if self.gyro:
             out["gyro"] = True
+        if self.bank:
+            out["bank"] = True
         out["ranges"] = {n: [float(lo), float(hi)] for n, lo, hi in self.ranges}
         return out
 
@@ -116,13 +129,14 @@ class KalmanSpace:
     def from_dict(data: Any, source: str = "<space>") -> "KalmanSpace":
         if not isinstance(data, dict) or data.get("family") != FAMILY:
             raise ConfigError(f"{source}: family: not a kalman space")
-        unknown = set(data) - {"family", "gyro", "ranges"}
+        unknown = set(data) - {"family", "gyro", "bank", "ranges"}
         if unknown:
-            raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r} (known: family, gyro, ranges)")
-        gyro = data.get("gyro", False)
-        msg = IsBool.error(gyro)
-        if msg:
-            raise ConfigError(f"{source}: gyro {msg}")
+            raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r} (known: family, gyro, bank, ranges)")
+        gyro, bank = data.get("gyro", False), data.get("bank", False)
+        for key, value in (("gyro", gyro), ("bank", bank)):
+            msg = IsBool.error(value)
+            if msg:
+                raise ConfigError(f"{source}: {key} {msg}")
         given = data.get("ranges", {})
         if not isinstance(given, dict):
             raise ConfigError(f"{source}: [ranges] must be a table")
@@ -133,7 +147,8 @@ class KalmanSpace:
             msg = _RANGE.error(v) if isinstance(v, list) else "must be a [low, high] pair"
             if msg:
                 raise ConfigError(f"{source}: [ranges] {k} {msg}")
-        return KalmanSpace(tuple((n, *(float(x) for x in given.get(n, known[n]))) for n in known), gyro=gyro)
+        return KalmanSpace(tuple((n, *(float(x) for x in given.get(n, known[n]))) for n in known), gyro=gyro,
+                           bank=bank)
 
 
 def default_space(gyro: bool = False) -> KalmanSpace:
