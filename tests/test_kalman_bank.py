@@ -133,3 +133,26 @@ def test_evolve_searches_the_deviations_of_a_bank(tmp_path):
     assert main(["export", str(tmp_path / "kb"), "-o", str(tmp_path / "kb.toml")]) == 0
     cfg = load_config(tmp_path / "kb.toml")
     assert isinstance(cfg, KalmanConfig) and cfg.hypotheses == 4 and cfg.spawn_every == 20
+
+
+def test_a_right_arm_bank_is_the_mirrored_left_arm_bank(scenario):
+    t, obs = scenario.frames.t[:120], scenario.frames.observed[:120]
+    mirrored = obs.copy()
+    mirrored[..., 1] *= -1.0
+    left = KalmanEstimator(BANK, scenario.geometry).run(t, obs)
+    right = KalmanEstimator(BANK, replace(scenario.geometry, side="right")).run(t, mirrored)
+    assert np.allclose(left, right, atol=1e-9)
+
+
+def test_a_gyro_filter_runs_as_a_bank():
+    from evo.estimator.kalman.config import gyro_config
+    from evo.fitness.scenario import GyroSpec
+    sc = ScenarioSpec(seed=4, regime="medium", duration=6.0, noise=NoiseSpec(idle_noise=0.7),
+                      gyro=GyroSpec(zero_offset=1.0, noise=0.3), calibration=1.0).simulate()
+    cfg = replace(gyro_config(), hypotheses=3, spawn_every=5)
+    k = KalmanEstimator(cfg, sc.geometry)
+    est = k.run(sc.frames.t, sc.frames.observed, sc.frames.gyro)
+    assert np.isfinite(est).all() and k.hypotheses > 1
+    k.reset()
+    stream = np.array([k.step(a, b, g) for a, b, g in zip(sc.frames.t, sc.frames.observed, sc.frames.gyro)])
+    assert np.array_equal(est, stream)
