@@ -4,9 +4,7 @@ seeded peers, and the paired test of its report; and the CMA-ES strategy's own p
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,14 +12,12 @@ import pytest
 from evo.estimator.space import ClimberSpace
 from evo.search.cma import CmaEs, apply_margin, cma_constants
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench_scripts import load_bench
+
 
 
 def load_peers():
-    spec = importlib.util.spec_from_file_location("bench_peers", ROOT / "bench" / "peers.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_bench("peers")
 
 
 def test_core_loop_runs_a_tiny_case_and_resumes_from_its_csv(tmp_path, monkeypatch):

@@ -8,8 +8,6 @@ and not on readings with unit offsets."""
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 
@@ -17,14 +15,11 @@ from evo.arm.geometry import DEFAULT_GEOMETRY
 from evo.fitness.aligned import aligned_frame_errors
 from evo.fitness.scenario import NoiseSpec, ScenarioSpec
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench_scripts import load_bench
 
 
 def load_observability():
-    spec = importlib.util.spec_from_file_location("bench_observability", ROOT / "bench" / "observability.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_bench("observability")
 
 
 def test_a_pose_has_a_static_twin_with_the_same_gravity_and_other_end_points():
