@@ -74,7 +74,8 @@ def test_bad_flags_and_help():
 
 
 def test_quickstart_evolves_exports_and_reports(tmp_path):
-    from evo.estimator import load_config
+    from evo.estimator import EstimatorConfig, load_config
+    from evo.estimator.kalman import KalmanConfig
 
     out = tmp_path / "qs"
     args = ["quickstart", "--out", str(out), "--generations", "1", "--population", "4", "--duration", "4",
@@ -82,9 +83,12 @@ def test_quickstart_evolves_exports_and_reports(tmp_path):
     assert main(args) == 0
     cfg = load_config(out / "tuned.toml")
     assert dict(cfg.provenance)["run"] == "run"
+    # the default family is the better one on the held-out sets: kalman with its bank
+    assert isinstance(cfg, KalmanConfig) and cfg.hypotheses > 1
     report = (out / "report" / "report.md").read_text()
     assert "run" in report and "H1" in report and (out / "report" / "compare.csv").stat().st_size > 0
-    assert main(args) == 0  # a re-run replaces its own folder
+    assert main([*args, "--estimator", "climber"]) == 0  # a re-run replaces its own folder
+    assert isinstance(load_config(out / "tuned.toml"), EstimatorConfig) and not (out / "space.toml").exists()
     foreign = tmp_path / "mine"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("keep me")

@@ -2,6 +2,11 @@
 across regimes, the tuned config exported, and the compare report (thesis: "Finding optimal
 algorithm settings"; SPEC §6). It chains ``evo evolve``, ``evo export`` and ``evo compare``
 with small sizes, so it finishes in a minute or two on 2 cores.
+
+The family it tunes is the one that wins on the held-out sets (issue 11: "the better family
+by regime becomes what evo quickstart ... recommend[s]"): the Kalman filter with its
+hypothesis bank (docs/model.md "Static twins and the hypothesis bank"), whose space file it
+writes next to the run; ``--estimator climber`` tunes the thesis's hill climber instead.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ from pathlib import Path
 from evo.errors import EvoError
 
 MARKER = ".evo-quickstart"
+#: The search space of the default family: the kalman deviations on the hypothesis bank.
+BANK_SPACE = 'family = "kalman"\nbank = true\n'
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,8 +35,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default="out/quickstart", metavar="DIR", help="output folder (default: out/quickstart)")
     p.add_argument("--n-jobs", type=int, default=2, help="worker processes (default: 2)")
-    # 12: with the niche strategy the first 4 generations are its warm-up (2 per niche), whose best
-    # was a hand-set seed; with 12 the run beat it on heldout fast, medium and slow (47 s in all).
+    p.add_argument("--estimator", choices=("kalman", "climber"), default="kalman",
+                   help="the family to tune (default: kalman, with its hypothesis bank: the better family on "
+                        "every held-out regime, docs/model.md)")
+    # 12: for the climber, the niche strategy's first 4 generations are its warm-up (2 per niche),
+    # whose best was a hand-set seed; with 12 it beat static_smooth on heldout fast, medium and
+    # slow (47 s in all). The kalman bank's 12 beat it raw on every held-out set (70 s).
     p.add_argument("--generations", type=int, default=12, help="generations to evolve (default: 12)")
     p.add_argument("--population", type=int, default=12, help="individuals per generation (default: 12)")
     p.add_argument("--duration", type=float, default=20.0, metavar="S", help="seconds per scenario (default: 20)")
@@ -59,10 +70,14 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True)
     (out / MARKER).write_text("made by evo quickstart; re-running replaces this folder\n")
     t0 = time.perf_counter()
+    family = ["--estimator", args.estimator]
+    if args.estimator == "kalman":
+        (out / "space.toml").write_text(BANK_SPACE)
+        family += ["--space", str(out / "space.toml")]
     steps = [
         ["evolve", "--regime", "all", "--name", "run", "--runs-dir", str(out), "--generations", str(args.generations),
          "--population", str(args.population), "--scenarios-count", "1", "--scenario-duration", str(args.duration),
-         "--n-jobs", str(args.n_jobs), "--seed", str(args.seed), "--quiet"],
+         "--n-jobs", str(args.n_jobs), "--seed", str(args.seed), *family, "--quiet"],
         ["export", str(out / "run"), "-o", str(out / "tuned.toml")],
         ["compare", str(out / "run"), "--count", "1", "--duration", str(args.duration), "--n-jobs", str(args.n_jobs),
          "-o", str(out / "report")],
