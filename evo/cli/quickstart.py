@@ -1,7 +1,7 @@
 """``evo quickstart``: the main job in miniature, on built-in defaults — a short evolution
 across regimes, the tuned config exported, and the compare report (thesis: "Finding optimal
 algorithm settings"; SPEC §6). It chains ``evo evolve``, ``evo export`` and ``evo compare``
-with small sizes, so it finishes in a minute or two on 2 cores.
+with small sizes, so it finishes in about two minutes on 2 cores (the first run also compiles).
 
 The family it tunes is the one that wins on the held-out sets (issue 11: "the better family
 by regime becomes what evo quickstart ... recommend[s]"): the Kalman filter with its
@@ -40,7 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "every held-out regime, docs/model.md)")
     # 12: for the climber, the niche strategy's first 4 generations are its warm-up (2 per niche),
     # whose best was a hand-set seed; with 12 it beat static_smooth on heldout fast, medium and
-    # slow (47 s in all). The kalman bank's 12 beat it raw on every held-out set (70 s).
+    # slow (47 s in all). The kalman bank's 12 beat it raw on every held-out set (70 s with the
+    # compiled code cached, 113 s in a fresh clone).
     p.add_argument("--generations", type=int, default=12, help="generations to evolve (default: 12)")
     p.add_argument("--population", type=int, default=12, help="individuals per generation (default: 12)")
     p.add_argument("--duration", type=float, default=20.0, metavar="S", help="seconds per scenario (default: 20)")
