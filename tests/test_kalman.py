@@ -37,9 +37,10 @@ def test_measurement_function_is_the_simulators_sensor_model():
             assert np.abs(out - want[i]).max() < 1e-12
 
 
-def test_streaming_equals_batch_and_is_causal(scenario):
+@pytest.mark.parametrize("config", [KalmanConfig(), replace(KalmanConfig(), hypotheses=3)], ids=["one", "bank"])
+def test_streaming_equals_batch_and_is_causal(scenario, config):
     t, obs = scenario.frames.t, scenario.frames.observed
-    k = KalmanEstimator(KalmanConfig(), scenario.geometry)
+    k = KalmanEstimator(config, scenario.geometry)
     batch = k.run(t, obs)
     k.reset()
     stream = np.array([k.step(ti, oi) for ti, oi in zip(t, obs)])

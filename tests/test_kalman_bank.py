@@ -1,8 +1,8 @@
 """The Kalman filter's hypothesis bank (evo.estimator.kalman.bank; issue 11): the static
-twins it spawns on really have the leader's gravity readings, it is causal and streams to
-the bits of a batch, it is deterministic, it never holds more filters than asked, and its
-keys are validated and written only when used. What it buys is measured, not tested
-(docs/model.md "Static twins and the hypothesis bank")."""
+twins it spawns on really have the leader's gravity readings, it is deterministic, it never
+holds more filters than asked, and its keys are validated and written only when used (that
+it is causal and streams to the bits of a batch: tests/test_kalman.py). What it buys is
+measured, not tested (docs/model.md "Static twins and the hypothesis bank")."""
 
 from __future__ import annotations
 
@@ -54,19 +54,15 @@ def test_far_twins_keeps_only_poses_far_from_the_bank_and_each_other():
     assert far_twins([], [pose], DEFAULT_GEOMETRY, 0.05) == []
 
 
-def test_the_bank_streams_to_the_bits_of_a_batch_and_is_causal(scenario):
+def test_the_bank_spawns_and_is_deterministic(scenario):
+    # streaming equals batch and causality: tests/test_kalman.py runs its test on a bank too
     t, obs = scenario.frames.t, scenario.frames.observed
     k = KalmanEstimator(BANK, scenario.geometry)
     batch = k.run(t, obs)
-    assert k.hypotheses > 1  # it did spawn
-    k.reset()
-    stream = np.array([k.step(a, b) for a, b in zip(t, obs)])
-    assert np.array_equal(batch, stream)
-    changed = obs.copy()
-    changed[200:] += 3.0
-    assert np.array_equal(k.run(t, changed)[:200], batch[:200])
-    again = KalmanEstimator(BANK, scenario.geometry).run(t, obs)
-    assert np.array_equal(again, batch)  # one seeded generator per stream
+    assert k.hypotheses > 1
+    assert np.array_equal(KalmanEstimator(BANK, scenario.geometry).run(t, obs), batch)  # one seeded generator per stream
+    k.run(t[:50], obs[:50])
+    assert np.array_equal(k.run(t, obs), batch)  # run() starts the stream and its generator afresh
 
 
 def test_the_bank_never_holds_more_than_asked_and_stays_finite(scenario):
