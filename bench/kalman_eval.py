@@ -6,7 +6,7 @@ named scenario sets (the measurements behind docs/model.md "Kalman family").
 
 Each line: set/regime, estimator, end-point MAE raw, aligned per frame and aligned by one
 constant turn per stream, heading error (deg), covariance repairs. ``--exact``: the same
-motions read without sensor noise. Nothing is asserted: read the numbers.
+motions read without sensor noise; ``--per-stream``: each stream's figures too. Nothing is asserted: read the numbers.
 """
 
 from __future__ import annotations
@@ -74,6 +74,7 @@ def main() -> None:
     ap.add_argument("--climber", action="append", default=[], metavar="TOML")
     ap.add_argument("--sets", default="heldout/fast,heldout/medium,heldout/slow,mocap")
     ap.add_argument("--exact", action="store_true", help="the sets' motions with exact readings (no sensor noise)")
+    ap.add_argument("--per-stream", action="store_true", help="also one line per stream (not for the sweep)")
     args = ap.parse_args()
     ests = {p: kalman(load_kalman_config(p)) for p in args.kalman}
     ests.update({p: climber(p) for p in args.climber})
@@ -91,6 +92,9 @@ def main() -> None:
             r = score(factory, scs)
             print(f"{where:15s} {name:40s} raw {r['raw']:.4f}  aligned {r['aligned']:.4f}  "
                   f"one turn per stream {r['constant']:.4f}  heading {r['heading']:5.1f} deg  repairs {r['repairs']}", flush=True)
+            for sc in scs if args.per_stream else ():
+                r = score(factory, [sc])
+                print(f"  {sc.spec.name:52s} raw {r['raw']:.4f}  aligned {r['aligned']:.4f}", flush=True)
 
 
 if __name__ == "__main__":
