@@ -6,7 +6,9 @@ named scenario sets (the measurements behind docs/model.md "Kalman family").
 
 Each line: set/regime, estimator, end-point MAE raw, aligned per frame and aligned by one
 constant turn per stream, heading error (deg), covariance repairs. ``--exact``: the same
-motions read without sensor noise; ``--per-stream``: each stream's figures too. Nothing is asserted: read the numbers.
+motions read without sensor noise; ``--per-stream``: each stream's figures too; ``--reseed
+K``: the aligned MAE again with every seed moved by 1000 k, k = 1..K (how much of a figure is
+the luck of one noise draw). Nothing is asserted: read the numbers.
 """
 
 from __future__ import annotations
@@ -26,9 +28,11 @@ from evo.fitness.scenarios import scenario_set
 
 
 def scenarios_of(where: str, count: int | None = None, duration: float | None = None,
-                 exact: bool = False) -> list[Scenario]:
+                 exact: bool = False, seed_offset: int = 0) -> list[Scenario]:
     """"heldout/fast", "train/slow", "mocap", ... simulated; with ``exact``, the same motions
-    and arms sensed without any noise (exact readings, no rounding, no offsets or tilts)."""
+    and arms sensed without any noise (exact readings, no rounding, no offsets or tilts); with
+    ``seed_offset``, every spec's seed moved by it (mocap: the same clips with other sensor
+    noise and frame times; a simulated set: other motions too)."""
     name, _, regime = where.partition("/")
     kw = {}
     if count is not None:
@@ -38,6 +42,8 @@ def scenarios_of(where: str, count: int | None = None, duration: float | None = 
     specs = scenario_set(name, regime or "all", **kw)
     if exact:
         specs = [replace(s, noise=NoiseSpec(quantise=False)) for s in specs]
+    if seed_offset:
+        specs = [replace(s, seed=s.seed + seed_offset) for s in specs]
     return [s.simulate() for s in specs]
 
 
@@ -75,6 +81,8 @@ def main() -> None:
     ap.add_argument("--sets", default="heldout/fast,heldout/medium,heldout/slow,mocap")
     ap.add_argument("--exact", action="store_true", help="the sets' motions with exact readings (no sensor noise)")
     ap.add_argument("--per-stream", action="store_true", help="also one line per stream (not for the sweep)")
+    ap.add_argument("--reseed", type=int, default=0, metavar="K",
+                    help="also the aligned MAE with every seed + 1000 k, k = 1..K, and its mean and sd (not for the sweep)")
     args = ap.parse_args()
     ests = {p: kalman(load_kalman_config(p)) for p in args.kalman}
     ests.update({p: climber(p) for p in args.climber})
@@ -95,6 +103,12 @@ def main() -> None:
             for sc in scs if args.per_stream else ():
                 r = score(factory, [sc])
                 print(f"  {sc.spec.name:52s} raw {r['raw']:.4f}  aligned {r['aligned']:.4f}", flush=True)
+            if args.reseed:
+                values = [r["aligned"]] + [score(factory, scenarios_of(where, exact=args.exact, seed_offset=1000 * k))
+                                           ["aligned"] for k in range(1, args.reseed + 1)]
+                print(f"  aligned with seeds + 1000 k, k = 0..{args.reseed}: "
+                      f"{', '.join(f'{v:.4f}' for v in values)}; mean {np.mean(values):.4f} "
+                      f"sd {np.std(values, ddof=1):.4f}", flush=True)
 
 
 if __name__ == "__main__":
