@@ -4,6 +4,7 @@ either family)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +30,9 @@ def test_kernel_equals_reference_for_evolved_configs(path):
                                gyro=GyroSpec(zero_offset=2.0, noise=0.5, drift=0.05)))
     t, obs, gyro = sc.frames.t, sc.frames.observed, sc.frames.gyro
     if isinstance(config, KalmanConfig):
-        # the filter is chaotic over long streams: compiled and plain agree to rounding at the start
+        # the filter is chaotic over long streams: compiled and plain agree to rounding at the
+        # start. The reference is one filter: a bank's is the filter each of its hypotheses runs.
+        config = replace(config, hypotheses=1)
         fast = KalmanEstimator(config, sc.geometry).run(t[:60], obs[:60], gyro[:60])
         ref = kalman_reference.estimate(t[:60], obs[:60], config, sc.geometry, gyro[:60])
         assert np.abs(fast - ref).max() <= 1e-6
