@@ -152,3 +152,17 @@ def test_a_gyro_filter_runs_as_a_bank():
     k.reset()
     stream = np.array([k.step(a, b, g) for a, b, g in zip(sc.frames.t, sc.frames.observed, sc.frames.gyro)])
     assert np.array_equal(est, stream)
+
+
+def test_the_committed_bank_configs_round_trip_through_the_bank_space():
+    from pathlib import Path
+
+    from evo.estimator import load_config
+    from evo.estimator.kalman.space import KalmanSpace
+    runs = Path(__file__).resolve().parents[1] / "runs"
+    space = KalmanSpace(bank=True)
+    paths = [*sorted((runs / "kalman").glob("*-bank*.toml")), runs / "kalman-bank-all" / "best_export.toml"]
+    assert len(paths) == 6
+    for path in paths:
+        cfg = load_config(path)
+        assert cfg.hypotheses == 4 and space.decode(space.encode(cfg)) == cfg.without_provenance()
