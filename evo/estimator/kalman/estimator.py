@@ -116,9 +116,13 @@ class KalmanEstimator:
         else:
             a = 0.5 * (self._lower + self._upper)
         self._x[:7] = np.clip(a, self._lower, self._upper)
-        devs = [angle_dev, c.init_rate, c.init_accel][: self._nd]
-        self._p[:, :] = np.diag([*np.repeat(np.square(devs), 7), *[c.bias_init ** 2] * self._nb,
+        self._p[:, :] = np.diag([*self._motion_variances(angle_dev), *[c.bias_init ** 2] * self._nb,
                                  *[c.gyro_bias_init ** 2] * self._ngb])
+
+    def _motion_variances(self, angle_dev: float) -> np.ndarray:
+        """The start variances of the motion states: angles, then rates (and accelerations)."""
+        c = self.config
+        return np.repeat(np.square([angle_dev, c.init_rate, c.init_accel][: self._nd]), 7)
 
     def _calibrate(self, t: np.ndarray, gyro: np.ndarray | None, out: np.ndarray) -> int:
         """The frames of the calibration pose at the start of t: their angles (the pose) into
@@ -163,7 +167,7 @@ class KalmanEstimator:
         if c.hypotheses > 1:
             self._run_bank(t, readings, g, has, cand, out[k0:])
         else:
-            self._run_one(self._x, self._p, self._mem, t, readings, g, has, cand, out[k0:], np.zeros(len(t)))
+            self._run_one(self._x, self._p, self._mem, t, readings, g, has, cand, out[k0:], np.empty(0))
         return out
 
     def _run_one(self, x, p, mem, t, readings, g, has, cand, out, nis) -> None:
@@ -203,11 +207,10 @@ class KalmanEstimator:
             x[:7] = pose
             x[7:7 * self._nd] = 0.0
             mem[M_REPAIRS] = 0
-            devs = [c.init_angle, c.init_rate, c.init_accel][: self._nd]
             m = 7 * self._nd
             p[:m, :] = 0.0
             p[:, :m] = 0.0
-            p[:m, :m] = np.diag(np.repeat(np.square(devs), 7))
+            p[:m, :m] = np.diag(self._motion_variances(c.init_angle))
             self._bank.append([x, p, mem])
             self._scores.append(self._scores[best])
         while len(self._bank) > c.hypotheses:

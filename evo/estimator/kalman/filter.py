@@ -263,7 +263,7 @@ def run_filter(t, z_all, g_all, has_gyro, x, p, mem, q, r_dev, nd, nrb, iteratio
     nis (N,) receives each frame's misfit of the *prediction*, Σ (z - h(x⁻))²/r² over the
     readings that are not at a rail and the finite gyro rates: how well this state's motion
     foresaw the frame (what :mod:`evo.estimator.kalman.bank` ranks hypotheses by); it reads
-    the state and changes nothing."""
+    the state and changes nothing. An empty nis asks for none of it (the single filter)."""
     n = x.shape[0]
     lo_n = np.zeros((n, n))
     w9 = _work(lo_n, 9)
@@ -301,15 +301,16 @@ def run_filter(t, z_all, g_all, has_gyro, x, p, mem, q, r_dev, nd, nrb, iteratio
             mem[M_REPAIRS] += 1
             cholesky(p, lo_n)
         xp[:] = x
-        _measure(xp, nd, nrb, arm, w.scratch, w.h3, w.h)
-        miss = 0.0
-        for r in range(m):
-            if r < 9 and (zraw[r] >= sat_hi or zraw[r] <= sat_lo):
-                continue
-            if math.isfinite(z[r]):
-                e = (z[r] - w.h[r]) / r_dev[r // 3]
-                miss += e * e
-        nis[k] = miss
+        if nis.shape[0] > 0:  # asked for (a bank): one more measurement, off the single filter's path
+            _measure(xp, nd, nrb, arm, w.scratch, w.h3, w.h)
+            miss = 0.0
+            for r in range(m):
+                if r < 9 and (zraw[r] >= sat_hi or zraw[r] <= sat_lo):
+                    continue
+                if math.isfinite(z[r]):
+                    e = (z[r] - w.h[r]) / r_dev[r // 3]
+                    miss += e * e
+            nis[k] = miss
         if use_candidates:
             xc[:] = xp
             for j in range(7):
