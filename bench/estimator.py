@@ -29,6 +29,7 @@ from evo.estimator import Estimator, EstimatorConfig, load_config
 from evo.estimator.kalman import KalmanConfig, KalmanEstimator, load_kalman_config
 from evo.arm.geometry import CALIBRATION_POSE
 from evo.estimator.kalman.config import gyro_config
+from evo.estimator.kalman.space import BANK
 from evo.estimator.space import HANDSET_GYRO
 from evo.fitness.scenario import GyroSpec, NoiseSpec, ScenarioSpec, simulate
 
@@ -50,8 +51,8 @@ def main() -> None:
     ap.add_argument("--config", help="estimator config TOML (default: the thesis's initial hand-set config)")
     ap.add_argument("--kalman", help="kalman config TOML (default: KalmanConfig())")
     ap.add_argument("--kalman-gyro", help="kalman gyro config TOML (default: gyro_config() of --kalman)")
-    ap.add_argument("--kalman-bank", help="kalman config TOML with a bank (default: --kalman with 4 hypotheses, "
-                    "a twin search every 20 frames)")
+    ap.add_argument("--kalman-bank", help="kalman config TOML with a bank (default: --kalman with the bank of "
+                    "a bank space, evo.estimator.kalman.space.BANK)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sim-seconds", type=float, default=30000.0, help="scenario seconds for the simulator rate")
     args = ap.parse_args()
@@ -88,7 +89,7 @@ def main() -> None:
         kref = best_rate(lambda: kalman_reference.estimate(t[:kn], obs[:kn], kcfg, sc.geometry), kn, 1)
 
     # the hypothesis bank against its own single filter
-    bcfg = load_kalman_config(args.kalman_bank) if args.kalman_bank else replace(kcfg, hypotheses=4, spawn_every=20)
+    bcfg = load_kalman_config(args.kalman_bank) if args.kalman_bank else replace(kcfg, **BANK)
     kb, ks = KalmanEstimator(bcfg, sc.geometry), KalmanEstimator(replace(bcfg, hypotheses=1), sc.geometry)
     kb.run(t[:3 * bcfg.spawn_every], obs[:3 * bcfg.spawn_every])  # compiles the twin search too
     kb_rate = best_rate(lambda: kb.run(t, obs), len(t), args.repeats)

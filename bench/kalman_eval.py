@@ -88,6 +88,8 @@ def main() -> None:
     ests.update({p: climber(p) for p in args.climber})
     for where in args.sets.split(","):
         scs = scenarios_of(where, exact=args.exact)
+        # --reseed: the set again with moved seeds, simulated once for every estimator
+        reseeded = [scenarios_of(where, exact=args.exact, seed_offset=1000 * k) for k in range(1, args.reseed + 1)]
         if where == "sweep":  # one line per movement time
             for g in dict.fromkeys(sc.spec.group for sc in scs):
                 part = [sc for sc in scs if sc.spec.group == g]
@@ -97,15 +99,15 @@ def main() -> None:
                           f"heading {r['heading']:5.1f} deg", flush=True)
             continue
         for name, factory in ests.items():
-            r = score(factory, scs)
-            print(f"{where:15s} {name:40s} raw {r['raw']:.4f}  aligned {r['aligned']:.4f}  "
-                  f"one turn per stream {r['constant']:.4f}  heading {r['heading']:5.1f} deg  repairs {r['repairs']}", flush=True)
+            whole = score(factory, scs)
+            print(f"{where:15s} {name:40s} raw {whole['raw']:.4f}  aligned {whole['aligned']:.4f}  "
+                  f"one turn per stream {whole['constant']:.4f}  heading {whole['heading']:5.1f} deg  "
+                  f"repairs {whole['repairs']}", flush=True)
             for sc in scs if args.per_stream else ():
                 r = score(factory, [sc])
                 print(f"  {sc.spec.name:52s} raw {r['raw']:.4f}  aligned {r['aligned']:.4f}", flush=True)
             if args.reseed:
-                values = [r["aligned"]] + [score(factory, scenarios_of(where, exact=args.exact, seed_offset=1000 * k))
-                                           ["aligned"] for k in range(1, args.reseed + 1)]
+                values = [whole["aligned"], *(score(factory, part)["aligned"] for part in reseeded)]
                 print(f"  aligned with seeds + 1000 k, k = 0..{args.reseed}: "
                       f"{', '.join(f'{v:.4f}' for v in values)}; mean {np.mean(values):.4f} "
                       f"sd {np.std(values, ddof=1):.4f}", flush=True)
