@@ -40,8 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "every held-out regime, docs/model.md)")
     # 12: for the climber, the niche strategy's first 4 generations are its warm-up (2 per niche),
     # whose best was a hand-set seed; with 12 it beat static_smooth on heldout fast, medium and
-    # slow (47 s in all). The kalman bank's 12 beat it raw on every held-out set (70 s with the
-    # compiled code cached, 113 s in a fresh clone, whose first run compiles).
+    # slow (47 s in all). The kalman bank's run beats it raw on every held-out set (70 s with the
+    # compiled code cached, 113 s in a fresh clone, whose first run compiles), but its best is
+    # the space's seed: 12 generations on these small sets found nothing better (docs/model.md).
     p.add_argument("--generations", type=int, default=12, help="generations to evolve (default: 12)")
     p.add_argument("--population", type=int, default=12, help="individuals per generation (default: 12)")
     p.add_argument("--duration", type=float, default=20.0, metavar="S", help="seconds per scenario (default: 20)")
