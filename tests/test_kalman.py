@@ -37,7 +37,9 @@ def test_measurement_function_is_the_simulators_sensor_model():
             assert np.abs(out - want[i]).max() < 1e-12
 
 
-@pytest.mark.parametrize("config", [KalmanConfig(), replace(KalmanConfig(), hypotheses=3)], ids=["one", "bank"])
+@pytest.mark.parametrize("config", [KalmanConfig(), replace(KalmanConfig(), hypotheses=3),
+                                    replace(KalmanConfig(), hypotheses=3, pull=(0, 0, 0, 0, 0.5, 1, 4))],
+                         ids=["one", "bank", "bank-pull"])
 def test_streaming_equals_batch_and_is_causal(scenario, config):
     t, obs = scenario.frames.t, scenario.frames.observed
     k = KalmanEstimator(config, scenario.geometry)
@@ -129,7 +131,7 @@ def test_a_good_candidate_start_wins_the_map_cost(scenario):
         k._start(float(t[0]), obs[0])
         out = np.empty((len(t), 7))
         run_filter(t, obs, np.zeros_like(obs), False, k._x, k._p, k._mem, k._q, k._r, k._nd, 0, 2, 2, -39.0,
-                   38.9, True, k._lower, k._upper, False, k._arm, truth, use, 1.0, out, np.zeros(len(t)))
+                   38.9, True, k._lower, k._upper, False, k._arm, truth, use, 1.0, out, np.zeros(len(t)), np.zeros(7))
         errs.append(error_sums(truth, out, scenario.geometry).value("positions", "mae"))
     assert errs[1] < 0.75 * errs[0]
 
@@ -140,6 +142,20 @@ def test_config_round_trips_through_toml(tmp_path):
     save_kalman_config(cfg, path, header="a test")
     assert load_kalman_config(path) == cfg
     assert 'family = "kalman"' in dumps_kalman_config(cfg)
+    assert "pull" not in dumps_kalman_config(cfg)  # no pull: the file written before pulls existed
+    pulled = replace(cfg, pull=(0, 0, 0, 0, 0.5, 1, 4))
+    save_kalman_config(pulled, path)
+    assert load_kalman_config(path) == pulled and "pull = [" in path.read_text()
+
+
+def test_the_pull_draws_the_angles_it_is_given_to_the_middle_of_their_limits(scenario):
+    t, obs = scenario.frames.t, scenario.frames.observed
+    middle = 0.5 * (np.array(scenario.geometry.limits.lower) + np.array(scenario.geometry.limits.upper))
+    free = KalmanEstimator(KalmanConfig(), scenario.geometry).run(t, obs)
+    pulled = KalmanEstimator(replace(KalmanConfig(), pull=(0, 0, 0, 0, 20.0, 20.0, 20.0)), scenario.geometry).run(t, obs)
+    off = lambda a: np.abs(a - middle).mean(axis=0)  # noqa: E731
+    assert np.all(off(pulled)[4:] < off(free)[4:]) and off(pulled)[4:].sum() < 0.8 * off(free)[4:].sum()
+    assert np.abs(pulled[0] - free[0]).max() == 0.0  # the first frame has no time to pull over
 
 
 @pytest.mark.parametrize("edit,key", [
@@ -148,6 +164,8 @@ def test_config_round_trips_through_toml(tmp_path):
     (lambda d: d["kalman"].__setitem__("init_rate", 0), "init_rate"),
     (lambda d: d["kalman"].__setitem__("state", "jerks"), "state"),
     (lambda d: d["kalman"].__setitem__("gain", 1.0), "gain"),
+    (lambda d: d["kalman"].__setitem__("pull", [0, 0, 0, 0, -1, 0, 0]), "pull"),
+    (lambda d: d["kalman"].__setitem__("pull", [1.0, 2.0]), "pull"),
     (lambda d: d.__setitem__("family", "climber"), "family"),
 ])
 def test_bad_configs_name_the_file_and_key(edit, key):
@@ -170,6 +188,7 @@ def test_genes_are_positive_log_ranges_of_real_parameters():
 @pytest.mark.parametrize("side,changes,frames,tol", [
     ("left", {}, 20, 1e-6),
     ("right", {"state": "rates", "iterations": 1, "saturation": "drop"}, 5, 1e-7),
+    ("left", {"pull": (0.0, 0.3, 0.0, 0.0, 50.0, 100.0, 400.0)}, 20, 1e-6),  # strong, to matter in 20 frames
 ])
 def test_compiled_filter_equals_the_plain_reference(scenario, side, changes, frames, tol):
     # equal to rounding at the start; the filter's chaos grows the rounding differences later

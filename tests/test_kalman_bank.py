@@ -65,6 +65,19 @@ def test_the_bank_spawns_and_is_deterministic(scenario):
     assert np.array_equal(k.run(t, obs), batch)  # run() starts the stream and its generator afresh
 
 
+def test_the_bank_hook_sees_every_filter_of_every_frame_and_changes_nothing(scenario):
+    t, obs = scenario.frames.t, scenario.frames.observed
+    k = KalmanEstimator(BANK, scenario.geometry)
+    seen = []
+    k.on_bank_frame = lambda filters, leader: seen.append((filters.copy(), leader))
+    est = k.run(t, obs)
+    assert np.array_equal(est, KalmanEstimator(BANK, scenario.geometry).run(t, obs))
+    assert len(seen) == len(t)
+    assert {len(f) for f, _ in seen} == {1, 2, 3}  # it spawned, up to the bank's size
+    for (filters, leader), angles in zip(seen, est):
+        assert np.array_equal(filters[leader], angles)  # the estimate is the leader's
+
+
 def test_the_bank_never_holds_more_than_asked_and_stays_finite(scenario):
     t, obs = scenario.frames.t, scenario.frames.observed.copy()
     for n in (2, 4):
@@ -116,6 +129,25 @@ def test_a_bank_space_fixes_the_bank_and_old_space_files_mean_the_single_filter(
     assert "bank" not in old and KalmanSpace.from_dict(old).base.hypotheses == 1
     with pytest.raises(ConfigError, match=r"s\.toml: bank"):
         KalmanSpace.from_dict({**old, "bank": "yes"}, "s.toml")
+
+
+def test_a_pull_space_searches_the_wrists_pulls_and_only_those(tmp_path):
+    from evo.estimator.kalman.space import PULL, KalmanSpace
+    space = KalmanSpace(bank=True, pull=True)
+    assert [n for n in space.genes.names if n.startswith("pull")] == ["pull_a5", "pull_a6", "pull_a7"]
+    seed = space.decode(space.seeds()[0])
+    assert seed.pull == PULL and seed.hypotheses == 4
+    moved = space.decode([*space.seeds()[0][:-3], 0.1, 0.2, 0.3])
+    assert moved.pull == (0, 0, 0, 0, 0.1, 0.2, 0.3) and space.decode(space.encode(moved)) == moved
+    with pytest.raises(ConfigError, match="pull_a5"):
+        space.encode(replace(seed, pull=(0.0,) * 7))  # no pull: outside a pull space
+    with pytest.raises(ConfigError, match="pull"):
+        space.encode(replace(seed, pull=(1.0, 0, 0, 0, 0.5, 1, 4)))  # a pull the space does not search
+    assert KalmanSpace.from_dict(space.to_dict()) == space
+    assert "pull" not in KalmanSpace(bank=True).to_dict()
+    for bad, named in (({"pull": "yes"}, r"s\.toml: pull"), ({"ranges": {"pull_a5": [0.1, 1.0]}}, "pull_a5")):
+        with pytest.raises(ConfigError, match=named):
+            KalmanSpace.from_dict({"family": "kalman", **bad}, "s.toml")
 
 
 def test_evolve_searches_the_deviations_of_a_bank(tmp_path):

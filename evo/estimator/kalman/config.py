@@ -33,10 +33,12 @@ TOML form (a top-level ``family = "kalman"`` names the family; ``[provenance]`` 
     spawn_starts = 8          # random starts of each search
     spawn_distance = 0.05     # m: a twin this far from every filter gets one of its own
     forget = 0.9              # per-frame discount of a filter's prediction misfit
+    pull = [..7 pulls to the middle of the limits, one per joint, rad⁻²·s⁻¹; 0: none..]
 
 Every key from ``gyro`` on is optional, and its default is the filter without gyros (or
-without a bank), so every kalman config file written before them loads and means what it meant. Every
-deviation must be a positive number; errors name the file and the key.
+without a bank, or without a pull), so every kalman config file written before them loads
+and means what it meant. Every deviation must be a positive number, every pull a number
+≥ 0; errors name the file and the key.
 """
 
 from __future__ import annotations
@@ -87,6 +89,7 @@ SCHEMA: dict[str, dict[str, Any]] = {
         "spawn_starts": (Interval(1, 1000, integer=True), False),
         "spawn_distance": (Interval(0.0, 10.0, lo_open=True), False),
         "forget": (Interval(0.0, 1.0, lo_open=True), False),
+        "pull": (ListOf(Interval(0.0, MAX_DEVIATION), 7), False),
     },
 }
 
@@ -137,6 +140,10 @@ class KalmanConfig:
             every filter of the bank starts a filter of its own.
         forget: the per-frame discount of each filter's prediction misfit, by which the bank
             ranks them (0.9: about the last ten frames count).
+        pull: per joint, the information per second (rad⁻²·s⁻¹) of a pseudo-measurement
+            "this angle is the middle of its limits", made after every update (0: none). It
+            is the prior of where an angle the readings leave free lies, most of all the
+            hand's turn about the vertical (docs/model.md "The pull to the middle").
     """
 
     process: tuple[float, ...] = (338.0, 32.4, 31.1, 44.7, 23.5, 13.7, 13.8)
@@ -166,12 +173,14 @@ class KalmanConfig:
     spawn_starts: int = 8
     spawn_distance: float = 0.05
     forget: float = 0.9
+    pull: tuple[float, ...] = (0.0,) * 7
     provenance: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "process", tuple(float(v) for v in self.process))
         object.__setattr__(self, "measurement", tuple(float(v) for v in self.measurement))
         object.__setattr__(self, "gyro_measurement", tuple(float(v) for v in self.gyro_measurement))
+        object.__setattr__(self, "pull", tuple(float(v) for v in self.pull))
         check_sections({"kalman": _body(self)}, SCHEMA, "<kalman config>")
 
     @property
@@ -213,9 +222,12 @@ class KalmanConfig:
     def with_genes(self, genes: dict[str, float]) -> "KalmanConfig":
         """This config with the named deviations of :data:`KALMAN_GENES` replaced."""
         process, measurement, gyro = list(self.process), list(self.measurement), list(self.gyro_measurement)
+        pull = list(self.pull)
         scalars: dict[str, float] = {}
         for name, value in genes.items():
-            if name.startswith("process_"):
+            if name.startswith("pull_a"):
+                pull[int(name[len("pull_a"):]) - 1] = value
+            elif name.startswith("process_"):
                 process[int(name[len("process_a"):]) - 1] = value
             elif name.startswith("measurement_"):
                 measurement[SENSORS.index(name[len("measurement_"):])] = value
@@ -228,7 +240,7 @@ class KalmanConfig:
                 raise ConfigError(f"unknown kalman gene {name!r}")
         from dataclasses import replace
         return replace(self, process=tuple(process), measurement=tuple(measurement),
-                       gyro_measurement=tuple(gyro), **scalars)
+                       gyro_measurement=tuple(gyro), pull=tuple(pull), **scalars)
 
 
 def _body(c: KalmanConfig) -> dict[str, Any]:
@@ -236,7 +248,8 @@ def _body(c: KalmanConfig) -> dict[str, Any]:
             "init_rate": c.init_rate, "init_accel": c.init_accel, "state": c.state,
             "iterations": c.iterations, "saturation": c.saturation, "start": c.start, "clamp": c.clamp,
             "candidates": c.candidates, "candidate_prior": c.candidate_prior, "bias": c.bias, "bias_init": c.bias_init,
-            "bias_walk": c.bias_walk, **_optional_body(c, GYRO_KEYS), **_optional_body(c, BANK_KEYS)}
+            "bias_walk": c.bias_walk, **_optional_body(c, GYRO_KEYS), **_optional_body(c, BANK_KEYS),
+            **_optional_body(c, PULL_KEYS)}
 
 
 #: The keys added for gyros (issue 13) and their defaults.
@@ -246,6 +259,8 @@ GYRO_KEYS: tuple[str, ...] = ("gyro", "gyro_measurement", "gyro_bias", "gyro_bia
 
 #: The keys of the hypothesis bank (issue 11) and their defaults.
 BANK_KEYS: tuple[str, ...] = ("hypotheses", "spawn_every", "spawn_starts", "spawn_distance", "forget")
+#: The pull to the middle of the limits (issue 11), written only when some joint has one.
+PULL_KEYS: tuple[str, ...] = ("pull",)
 
 
 def _optional_body(c: KalmanConfig, keys: tuple[str, ...]) -> dict[str, Any]:
@@ -271,6 +286,9 @@ KALMAN_GYRO_GENES: tuple[tuple[str, float, float], ...] = (
     *((f"gyro_{s}", 0.002, 2.0) for s in SENSORS),
     ("calibration_angle", 0.005, 1.0),
 )
+#: The pull genes (issue 11), in a space only when asked for (:class:`KalmanSpace` ``pull``):
+#: the wrist's three joints, whose turn about the vertical the readings leave free.
+KALMAN_PULL_GENES: tuple[tuple[str, float, float], ...] = tuple((f"pull_a{j}", 0.01, 100.0) for j in (5, 6, 7))
 #: The gyro form's genes: the deviations but ``init_angle`` (the calibration start has
 #: ``calibration_angle`` instead), then the gyro genes.
 KALMAN_GENES_WITH_GYRO: tuple[tuple[str, float, float], ...] = (

@@ -19,6 +19,8 @@ estimate depends only on it and earlier frames.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from evo.arm.geometry import CALIBRATION_POSE, DEFAULT_GEOMETRY, ArmGeometry
@@ -65,12 +67,16 @@ class KalmanEstimator:
         self._nb = 9 if config.bias else 0
         self._ngb = 9 if (config.gyro and config.gyro_bias) else 0
         self._r = np.array([*config.measurement, *config.gyro_measurement], float)
+        self._pull = np.array(config.pull, float)
         self._lower = np.array(self.geometry.limits.lower, float)
         self._upper = np.array(self.geometry.limits.upper, float)
         self._static = Estimator(static_config(), self.geometry) if config.start == "static" else None
         # its own stream, for `candidates`: 2π/1024 is fine enough, the update refines it
         self._candidates = Estimator(static_config(CANDIDATE_HALVINGS), self.geometry)
         self._pose = np.clip(np.array(CALIBRATION_POSE, float), self._lower, self._upper)
+        #: Called after each frame of a bank with the angles of every filter it holds (H, 7)
+        #: and the leader's row: a measurement hook (bench/kalman_eval.py --bank-oracle).
+        self.on_bank_frame: Callable[[np.ndarray, int], None] | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -174,7 +180,7 @@ class KalmanEstimator:
         c = self.config
         run_filter(t, readings, g, has, x, p, mem, self._q, self._r, self._nd, self._nb,
                    c.iterations, _SAT[c.saturation], SAT_LOW, SAT_HIGH, c.clamp, self._lower, self._upper,
-                   self.geometry.side == "right", self._arm, cand, c.candidates, c.candidate_prior, out, nis)
+                   self.geometry.side == "right", self._arm, cand, c.candidates, c.candidate_prior, out, nis, self._pull)
 
     def _run_bank(self, t, readings, g, has, cand, out) -> None:
         """The hypothesis bank of :mod:`evo.estimator.kalman.bank`, frame by frame (so a
@@ -192,6 +198,8 @@ class KalmanEstimator:
                 if self._scores[i] < best_score:  # ties: the older filter
                     best, best_score = i, self._scores[i]
             out[k] = self._bank[best][0][:7]
+            if self.on_bank_frame is not None:
+                self.on_bank_frame(np.array([h[0][:7] for h in self._bank]), best)
             self._bank_frames += 1
             if self._bank_frames % c.spawn_every == 0:
                 self._spawn(best)

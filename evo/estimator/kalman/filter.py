@@ -147,6 +147,27 @@ def _predict(x, p, dt, q, nd, nrb, f, tmp):
 
 
 @_jit
+def _pull(x, p, pull, dt, lower, upper, col, row):
+    """The pull to the middle of the limits: for each joint j with ``pull[j] > 0``, the
+    pseudo-measurement "a_j is the middle of its limits" with variance 1 / (pull[j]·dt), so
+    its information per second, not per frame, is ``pull[j]`` (rad⁻²·s⁻¹); one scalar update
+    per joint (exact one after another, the rows being independent)."""
+    n = x.shape[0]
+    for j in range(7):
+        if pull[j] <= 0.0 or dt <= 0.0:
+            continue
+        s = p[j, j] + 1.0 / (pull[j] * dt)
+        miss = 0.5 * (lower[j] + upper[j]) - x[j]
+        for i in range(n):
+            col[i] = p[i, j] / s
+            row[i] = p[j, i]
+        for i in range(n):
+            x[i] += col[i] * miss
+            for c in range(n):
+                p[i, c] -= col[i] * row[c]
+
+
+@_jit
 def _clamp(x, nd, lower, upper):
     for j in range(7):
         if x[j] < lower[j]:
@@ -251,7 +272,7 @@ def _work(lo_n, m):
 
 @_jit
 def run_filter(t, z_all, g_all, has_gyro, x, p, mem, q, r_dev, nd, nrb, iterations, sat_mode, sat_lo, sat_hi,
-               clamp, lower, upper, mirror, arm, candidates, use_candidates, prior_weight, out, nis):
+               clamp, lower, upper, mirror, arm, candidates, use_candidates, prior_weight, out, nis, pull):
     """Filter frames t (N,), readings z_all (N, 3, 3) and, with ``has_gyro``, gyro rates
     g_all (N, 3, 3; NaN: none) from state x (n,), covariance p (n, n) and memory mem (last t,
     frames, repairs); writes angles out (N, 7) and updates x, p, mem. ``nrb`` (0 or 9) is the
@@ -263,7 +284,9 @@ def run_filter(t, z_all, g_all, has_gyro, x, p, mem, q, r_dev, nd, nrb, iteratio
     nis (N,) receives each frame's misfit of the *prediction*, Σ (z - h(x⁻))²/r² over the
     readings that are not at a rail and the finite gyro rates: how well this state's motion
     foresaw the frame (what :mod:`evo.estimator.kalman.bank` ranks hypotheses by); it reads
-    the state and changes nothing. An empty nis asks for none of it (the single filter)."""
+    the state and changes nothing. An empty nis asks for none of it (the single filter).
+    pull (7,) is each joint's pull to the middle of its limits (:func:`_pull`; 0: none),
+    applied after each update but the first, before the clamp."""
     n = x.shape[0]
     lo_n = np.zeros((n, n))
     w9 = _work(lo_n, 9)
@@ -276,7 +299,10 @@ def run_filter(t, z_all, g_all, has_gyro, x, p, mem, q, r_dev, nd, nrb, iteratio
     zraw = np.zeros(9)
     xp = np.zeros(n)
     xc = np.zeros(n)
+    col = np.zeros(n)
+    row = np.zeros(n)
     for k in range(t.shape[0]):
+        dt = t[k] - mem[M_T] if mem[M_N] > 0 else 0.0
         gyro_frame = False
         if has_gyro:
             for i in range(3):
@@ -296,7 +322,7 @@ def run_filter(t, z_all, g_all, has_gyro, x, p, mem, q, r_dev, nd, nrb, iteratio
                 zraw[3 * i + c] = v
                 z[3 * i + c] = -v if (mirror and c == 1) else v
         if mem[M_N] > 0:
-            _predict(x, p, t[k] - mem[M_T], q, nd, nrb, f, tmp)
+            _predict(x, p, dt, q, nd, nrb, f, tmp)
         if make_pd(p, lo_n, 1e-12):
             mem[M_REPAIRS] += 1
             cholesky(p, lo_n)
@@ -347,6 +373,7 @@ def run_filter(t, z_all, g_all, has_gyro, x, p, mem, q, r_dev, nd, nrb, iteratio
         else:
             x[:] = xp
             mem[M_REPAIRS] += 1
+        _pull(x, p, pull, dt, lower, upper, col, row)
         if make_pd(p, lo_n, 1e-12):
             mem[M_REPAIRS] += 1
         if clamp:

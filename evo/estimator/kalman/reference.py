@@ -152,6 +152,12 @@ def estimate(t: np.ndarray, readings: np.ndarray, config: KalmanConfig, geometry
         ikh = np.eye(len(x)) - kt.T @ hj
         p = ikh @ p @ ikh.T + kt.T @ np.diag(np.where(use, rr[:m], 0.0)) @ kt
         x = xi if np.all(np.isfinite(xi)) else xp
+        for j in np.flatnonzero(np.array(config.pull) > 0) if i > first else ():
+            # the pull: "a_j is the middle of its limits", variance 1 / (pull·dt)
+            s_j = p[j, j] + 1.0 / (config.pull[j] * (t[i] - t[i - 1]))
+            gain = p[:, j] / s_j
+            x = x + gain * (0.5 * (lower[j] + upper[j]) - x[j])
+            p = p - np.outer(gain, p[j, :])
         p, _ = _make_pd(p)
         if config.clamp:
             for j in range(7):

@@ -17,11 +17,16 @@ With the hypothesis bank (``KalmanSpace(bank=True)``, a space file's ``bank = tr
 genes on the structure plus :data:`BANK` (docs/model.md "Static twins and the hypothesis
 bank"); a space file without the key is the single filter, as every run before the bank.
 
+With the pull to the middle of the limits (``KalmanSpace(pull=True)``, a space file's
+``pull = true``): the wrist's pulls are genes too (:data:`~evo.estimator.kalman.config.KALMAN_PULL_GENES`, seeded at
+:data:`PULL`; docs/model.md "The pull to the middle"); the other joints have none.
+
 A space file::
 
     family = "kalman"
     gyro = true         # optional (default false): the gyro genes and the gyro structure
     bank = true         # optional (default false): the hypothesis bank
+    pull = true         # optional (default false): the wrist's pull genes
     [ranges]            # optional: [low, high] per gene name, replacing the default range
     process_a1 = [1.0, 3000.0]
 """
@@ -34,16 +39,22 @@ from typing import Any, Sequence
 import numpy as np
 
 from evo.errors import ConfigError
-from evo.estimator.kalman.config import FAMILY, KALMAN_GENES, KALMAN_GENES_WITH_GYRO, KALMAN_GYRO_GENES, SENSORS, KalmanConfig, gyro_config
+from evo.estimator.kalman.config import (FAMILY, KALMAN_GENES, KALMAN_GENES_WITH_GYRO, KALMAN_GYRO_GENES, KALMAN_PULL_GENES,
+                                         SENSORS, KalmanConfig, gyro_config)
 from evo.schema import Interval, IsBool, NumberOrRange
 from evo.search.genes import Gene, GeneSpace
 
 _RANGE = NumberOrRange(Interval(0.0, 1e6, lo_open=True))
 #: The bank a ``bank = true`` space fixes: chosen on training data (docs/model.md).
 BANK: dict[str, Any] = {"hypotheses": 4, "spawn_every": 20}
+#: The pull a ``pull = true`` space starts from (rad⁻²·s⁻¹ per joint; the wrist only):
+#: chosen on training data (docs/model.md "The pull to the middle").
+PULL: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 4.0)
 
 
 def _value(config: KalmanConfig, name: str) -> float:
+    if name.startswith("pull_a"):
+        return config.pull[int(name[len("pull_a"):]) - 1]
     if name.startswith("process_a"):
         return config.process[int(name[len("process_a"):]) - 1]
     if name.startswith("measurement_"):
@@ -62,26 +73,35 @@ class KalmanSpace:
             :data:`KALMAN_GENES_WITH_GYRO`.
         gyro: the gyro form (genes of :data:`KALMAN_GYRO_GENES`, structure of :func:`gyro_config`).
         bank: the structure carries the hypothesis bank :data:`BANK`.
+        pull: the wrist's pulls to the middle of the limits are genes (:data:`~evo.estimator.kalman.config.KALMAN_PULL_GENES`,
+            appended to ``ranges`` unless it has them), seeded at :data:`PULL`.
     """
 
     ranges: tuple[tuple[str, float, float], ...] = KALMAN_GENES
     gyro: bool = False
     bank: bool = False
+    pull: bool = False
     genes: GeneSpace = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         gyro_names = {n for n, _, _ in KALMAN_GYRO_GENES}
+        pull_names = {n for n, _, _ in KALMAN_PULL_GENES}
         if self.gyro and tuple(self.ranges) == KALMAN_GENES:
             object.__setattr__(self, "ranges", KALMAN_GENES_WITH_GYRO)
         if not self.gyro and any(n in gyro_names for n, _, _ in self.ranges):
             raise ConfigError("gyro genes belong to a kalman space with gyro = true")
+        if self.pull and not any(n in pull_names for n, _, _ in self.ranges):
+            object.__setattr__(self, "ranges", (*self.ranges, *KALMAN_PULL_GENES))
+        if not self.pull and any(n in pull_names for n, _, _ in self.ranges):
+            raise ConfigError("pull genes belong to a kalman space with pull = true")
         object.__setattr__(self, "genes", GeneSpace(tuple(Gene(n, "log", lo, hi) for n, lo, hi in self.ranges)))
 
     @property
     def base(self) -> KalmanConfig:
         """The config whose structure (everything but the genes) the space fixes."""
         base = gyro_config() if self.gyro else KalmanConfig()
-        return replace(base, **BANK) if self.bank else base
+        base = replace(base, **BANK) if self.bank else base
+        return replace(base, pull=PULL) if self.pull else base
 
     def decode(self, genome: Sequence[float]) -> KalmanConfig:
         g = self.genes.check_genome(genome)
@@ -95,6 +115,7 @@ class KalmanSpace:
         if fixed != base:
             form = "gyro form (gyro_config())" if self.gyro else "defaults"
             form += " with the hypothesis bank" if self.bank else ""
+            form += " with the wrist's pull (none on a1..a4)" if self.pull else ""
             raise ConfigError(f"this kalman space fixes the filter's structure at the {form}; "
                               "the config differs outside the deviations")
         out = []
@@ -122,6 +143,8 @@ class KalmanSpace:
             out["gyro"] = True
         if self.bank:
             out["bank"] = True
+        if self.pull:
+            out["pull"] = True
         out["ranges"] = {n: [float(lo), float(hi)] for n, lo, hi in self.ranges}
         return out
 
@@ -129,18 +152,19 @@ class KalmanSpace:
     def from_dict(data: Any, source: str = "<space>") -> "KalmanSpace":
         if not isinstance(data, dict) or data.get("family") != FAMILY:
             raise ConfigError(f"{source}: family: not a kalman space")
-        unknown = set(data) - {"family", "gyro", "bank", "ranges"}
+        unknown = set(data) - {"family", "gyro", "bank", "pull", "ranges"}
         if unknown:
-            raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r} (known: family, gyro, bank, ranges)")
-        gyro, bank = data.get("gyro", False), data.get("bank", False)
-        for key, value in (("gyro", gyro), ("bank", bank)):
+            raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r} (known: family, gyro, bank, pull, ranges)")
+        gyro, bank, pull = data.get("gyro", False), data.get("bank", False), data.get("pull", False)
+        for key, value in (("gyro", gyro), ("bank", bank), ("pull", pull)):
             msg = IsBool.error(value)
             if msg:
                 raise ConfigError(f"{source}: {key} {msg}")
         given = data.get("ranges", {})
         if not isinstance(given, dict):
             raise ConfigError(f"{source}: [ranges] must be a table")
-        known = {n: (lo, hi) for n, lo, hi in (KALMAN_GENES_WITH_GYRO if gyro else KALMAN_GENES)}
+        known = {n: (lo, hi) for n, lo, hi in (*(KALMAN_GENES_WITH_GYRO if gyro else KALMAN_GENES),
+                                               *(KALMAN_PULL_GENES if pull else ()))}
         for k, v in given.items():
             if k not in known:
                 raise ConfigError(f"{source}: [ranges] unknown gene {k!r} (known: {', '.join(known)})")
@@ -148,7 +172,7 @@ class KalmanSpace:
             if msg:
                 raise ConfigError(f"{source}: [ranges] {k} {msg}")
         return KalmanSpace(tuple((n, *(float(x) for x in given.get(n, known[n]))) for n in known), gyro=gyro,
-                           bank=bank)
+                           bank=bank, pull=pull)
 
 
 def default_space(gyro: bool = False) -> KalmanSpace:
