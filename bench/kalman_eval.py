@@ -12,12 +12,16 @@ the luck of one noise draw); ``--noise KEY=VALUE`` (repeatable): one field of ev
 noise model changed (``zero_offset=0``, ``mount_tilt=0``, ``quantise=false``, ...: what one
 noise source costs an estimator); ``--bank-oracle``: for a bank config, also the aligned MAE
 of a perfect choice among its filters (per frame, the one nearest the truth: what a better
-ranking could gain at most). Nothing is asserted: read the numbers.
+ranking could gain at most); ``--with KEY=VALUE`` (repeatable, a TOML value): one key of every
+kalman config changed (``hypotheses=8``, ``pull=[0, 0, 0, 0, 0.5, 1, 4]``); ``--count`` and
+``--duration``: the sets' sizes (a set's own defaults otherwise). Nothing is asserted: read
+the numbers.
 """
 
 from __future__ import annotations
 
 import argparse
+import tomllib
 from dataclasses import fields, replace
 from typing import Any, Sequence
 
@@ -47,6 +51,20 @@ def noise_override(text: str) -> tuple[str, Any]:
         return key, float(value)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{key}: {value!r} is not a number") from None
+
+
+def config_override(text: str) -> tuple[str, Any]:
+    """``"pull=[0, 0, 0, 0, 0.5, 1, 4]"`` -> ("pull", [...]): a kalman config key and a TOML
+    value (an argparse type; the config checks the value when it is applied)."""
+    key, sep, value = text.partition("=")
+    known = [f.name for f in fields(KalmanConfig) if f.name != "provenance"]
+    if not sep or key.strip() not in known:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected KEY=VALUE with KEY a kalman config key "
+                                         f"({', '.join(known)})")
+    try:
+        return key.strip(), tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        raise argparse.ArgumentTypeError(f"{key}: {value!r} is not a TOML value") from None
 
 
 def scenarios_of(where: str, count: int | None = None, duration: float | None = None,
@@ -138,15 +156,24 @@ def main() -> None:
                     help="set one field of every scenario's noise model (repeatable), e.g. zero_offset=0")
     ap.add_argument("--bank-oracle", action="store_true",
                     help="for bank configs, also the aligned MAE of a perfect choice among the bank's filters")
+    ap.add_argument("--with", dest="changes", action="append", default=[], type=config_override,
+                    metavar="KEY=VALUE", help="set one key of every kalman config (repeatable; a TOML value)")
+    ap.add_argument("--count", type=int, default=None, help="scenarios per set (default: the set's)")
+    ap.add_argument("--duration", type=float, default=None, metavar="S",
+                    help="seconds per scenario (default: the set's)")
     args = ap.parse_args()
     configs = {p: load_kalman_config(p) for p in args.kalman}
+    if args.changes:
+        configs = {p: KalmanConfig.from_dict({**c.to_dict(), "kalman": {**c.to_dict()["kalman"], **dict(args.changes)}},
+                                             f"{p} --with") for p, c in configs.items()}
     ests = {p: kalman(c) for p, c in configs.items()}
     ests.update({p: climber(p) for p in args.climber})
     banks = {p for p, c in configs.items() if c.hypotheses > 1} if args.bank_oracle else set()
     for where in args.sets.split(","):
-        scs = scenarios_of(where, exact=args.exact, noise=args.noise)
+        size = {"count": args.count, "duration": args.duration} if where != "mocap" else {}
+        scs = scenarios_of(where, exact=args.exact, noise=args.noise, **size)
         # --reseed: the set again with moved seeds, simulated once for every estimator
-        reseeded = [scenarios_of(where, exact=args.exact, seed_offset=1000 * k, noise=args.noise)
+        reseeded = [scenarios_of(where, exact=args.exact, seed_offset=1000 * k, noise=args.noise, **size)
                     for k in range(1, args.reseed + 1)]
         if where == "sweep":  # one line per movement time
             for g in dict.fromkeys(sc.spec.group for sc in scs):

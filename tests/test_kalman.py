@@ -152,7 +152,8 @@ def test_the_pull_draws_the_angles_it_is_given_to_the_middle_of_their_limits(sce
     t, obs = scenario.frames.t, scenario.frames.observed
     middle = 0.5 * (np.array(scenario.geometry.limits.lower) + np.array(scenario.geometry.limits.upper))
     free = KalmanEstimator(KalmanConfig(), scenario.geometry).run(t, obs)
-    pulled = KalmanEstimator(replace(KalmanConfig(), pull=(0, 0, 0, 0, 20.0, 20.0, 20.0)), scenario.geometry).run(t, obs)
+    strong = replace(KalmanConfig(), pull=(0, 0, 0, 0, 20.0, 20.0, 20.0))
+    pulled = KalmanEstimator(strong, scenario.geometry).run(t, obs)
     off = lambda a: np.abs(a - middle).mean(axis=0)  # noqa: E731
     assert np.all(off(pulled)[4:] < off(free)[4:]) and off(pulled)[4:].sum() < 0.8 * off(free)[4:].sum()
     assert np.abs(pulled[0] - free[0]).max() == 0.0  # the first frame has no time to pull over

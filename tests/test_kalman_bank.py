@@ -198,3 +198,17 @@ def test_the_committed_bank_configs_round_trip_through_the_bank_space():
     for path in paths:
         cfg = load_config(path)
         assert cfg.hypotheses == 4 and space.decode(space.encode(cfg)) == cfg.without_provenance()
+
+
+def test_the_committed_pull_configs_round_trip_through_the_pull_space():
+    from pathlib import Path
+
+    from evo.estimator import load_config
+    from evo.estimator.kalman.space import KalmanSpace
+    runs = Path(__file__).resolve().parents[1] / "runs"
+    space = KalmanSpace(bank=True, pull=True)
+    paths = [runs / "kalman" / "bank-all-pull.toml", runs / "kalman-pull-slow" / "best_export.toml"]
+    for path in paths:
+        cfg = load_config(path)
+        assert cfg.pull[:4] == (0.0,) * 4 and min(cfg.pull[4:]) > 0
+        assert space.decode(space.encode(cfg)) == cfg.without_provenance()

@@ -143,7 +143,7 @@ class KalmanConfig:
         pull: per joint, the information per second (rad⁻²·s⁻¹) of a pseudo-measurement
             "this angle is the middle of its limits", made after every update (0: none). It
             is the prior of where an angle the readings leave free lies, most of all the
-            hand's turn about the vertical (docs/model.md "The pull to the middle").
+            hand's turn about the vertical (docs/model.md "The pull to the middle of the limits").
     """
 
     process: tuple[float, ...] = (338.0, 32.4, 31.1, 44.7, 23.5, 13.7, 13.8)

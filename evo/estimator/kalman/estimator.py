@@ -180,7 +180,8 @@ class KalmanEstimator:
         c = self.config
         run_filter(t, readings, g, has, x, p, mem, self._q, self._r, self._nd, self._nb,
                    c.iterations, _SAT[c.saturation], SAT_LOW, SAT_HIGH, c.clamp, self._lower, self._upper,
-                   self.geometry.side == "right", self._arm, cand, c.candidates, c.candidate_prior, out, nis, self._pull)
+                   self.geometry.side == "right", self._arm, cand, c.candidates, c.candidate_prior, out, nis,
+                   self._pull)
 
     def _run_bank(self, t, readings, g, has, cand, out) -> None:
         """The hypothesis bank of :mod:`evo.estimator.kalman.bank`, frame by frame (so a

@@ -18,8 +18,9 @@ genes on the structure plus :data:`BANK` (docs/model.md "Static twins and the hy
 bank"); a space file without the key is the single filter, as every run before the bank.
 
 With the pull to the middle of the limits (``KalmanSpace(pull=True)``, a space file's
-``pull = true``): the wrist's pulls are genes too (:data:`~evo.estimator.kalman.config.KALMAN_PULL_GENES`, seeded at
-:data:`PULL`; docs/model.md "The pull to the middle"); the other joints have none.
+``pull = true``): the wrist's pulls are genes too
+(:data:`~evo.estimator.kalman.config.KALMAN_PULL_GENES`, seeded at :data:`PULL`; docs/model.md
+"The pull to the middle of the limits"); the other joints have none.
 
 A space file::
 
@@ -39,8 +40,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from evo.errors import ConfigError
-from evo.estimator.kalman.config import (FAMILY, KALMAN_GENES, KALMAN_GENES_WITH_GYRO, KALMAN_GYRO_GENES, KALMAN_PULL_GENES,
-                                         SENSORS, KalmanConfig, gyro_config)
+from evo.estimator.kalman.config import (FAMILY, KALMAN_GENES, KALMAN_GENES_WITH_GYRO, KALMAN_GYRO_GENES,
+                                         KALMAN_PULL_GENES, SENSORS, KalmanConfig, gyro_config)
 from evo.schema import Interval, IsBool, NumberOrRange
 from evo.search.genes import Gene, GeneSpace
 
@@ -48,7 +49,7 @@ _RANGE = NumberOrRange(Interval(0.0, 1e6, lo_open=True))
 #: The bank a ``bank = true`` space fixes: chosen on training data (docs/model.md).
 BANK: dict[str, Any] = {"hypotheses": 4, "spawn_every": 20}
 #: The pull a ``pull = true`` space starts from (rad⁻²·s⁻¹ per joint; the wrist only):
-#: chosen on training data (docs/model.md "The pull to the middle").
+#: chosen on training data (docs/model.md "The pull to the middle of the limits").
 PULL: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 4.0)
 
 
@@ -73,8 +74,9 @@ class KalmanSpace:
             :data:`KALMAN_GENES_WITH_GYRO`.
         gyro: the gyro form (genes of :data:`KALMAN_GYRO_GENES`, structure of :func:`gyro_config`).
         bank: the structure carries the hypothesis bank :data:`BANK`.
-        pull: the wrist's pulls to the middle of the limits are genes (:data:`~evo.estimator.kalman.config.KALMAN_PULL_GENES`,
-            appended to ``ranges`` unless it has them), seeded at :data:`PULL`.
+        pull: the wrist's pulls to the middle of the limits are genes
+            (:data:`~evo.estimator.kalman.config.KALMAN_PULL_GENES`, appended to ``ranges``
+            unless it has them), seeded at :data:`PULL`.
     """
 
     ranges: tuple[tuple[str, float, float], ...] = KALMAN_GENES
