@@ -40,7 +40,7 @@ def noise_override(text: str) -> tuple[str, Any]:
     """``"zero_offset=0"`` -> ("zero_offset", 0.0): one field of :class:`NoiseSpec` (an
     argparse type: a bad one is a one-line usage error naming it)."""
     key, sep, value = text.partition("=")
-    known = {f.name: f.type for f in fields(NoiseSpec)}
+    known = [f.name for f in fields(NoiseSpec)]
     if not sep or key not in known:
         raise argparse.ArgumentTypeError(f"{text!r}: expected KEY=VALUE with KEY one of {', '.join(known)}")
     if key == "quantise":

@@ -1,6 +1,7 @@
 """bench/kalman_eval.py's pure parts (docs/model.md "What the slow target would take"): its
-``--noise`` overrides reach every scenario's noise model and refuse unknown fields in one
-line, and its ``--bank-oracle`` figure is a per-frame choice among the bank's own filters."""
+``--noise`` overrides reach every scenario's noise model, its ``--noise`` and ``--with``
+overrides refuse unknown keys and bad values in one line, and its ``--bank-oracle`` figure is
+a per-frame choice among the bank's own filters."""
 
 from __future__ import annotations
 
@@ -27,6 +28,14 @@ def test_noise_overrides_parse_and_name_what_is_wrong(bench):
                        ("mount_tilt=x", "mount_tilt")):
         with pytest.raises(argparse.ArgumentTypeError, match=named):
             bench.noise_override(bad)
+
+
+def test_config_overrides_parse_toml_values_and_name_what_is_wrong(bench):
+    assert bench.config_override("pull=[0, 0, 0, 0, 0.5, 1, 4]") == ("pull", [0, 0, 0, 0, 0.5, 1, 4])
+    assert bench.config_override("hypotheses=8") == ("hypotheses", 8)
+    for bad, named in (("pul=1", "pul"), ("hypotheses", "KEY=VALUE"), ("pull=[0, 0", "pull")):
+        with pytest.raises(argparse.ArgumentTypeError, match=named):
+            bench.config_override(bad)
 
 
 def test_noise_overrides_reach_every_scenario(bench):
