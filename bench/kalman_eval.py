@@ -67,6 +67,13 @@ def config_override(text: str) -> tuple[str, Any]:
         raise argparse.ArgumentTypeError(f"{key}: {value!r} is not a TOML value") from None
 
 
+def with_changes(config: KalmanConfig, changes: Sequence[tuple[str, Any]], source: str) -> KalmanConfig:
+    """``config`` with the ``--with`` keys set, checked as a file's would be (errors name ``source``)."""
+    data = config.to_dict()  # a fresh dict: changing it changes nothing else
+    data["kalman"].update(changes)
+    return KalmanConfig.from_dict(data, source)
+
+
 def scenarios_of(where: str, count: int | None = None, duration: float | None = None,
                  exact: bool = False, seed_offset: int = 0,
                  noise: Sequence[tuple[str, Any]] = ()) -> list[Scenario]:
@@ -164,8 +171,7 @@ def main() -> None:
     args = ap.parse_args()
     configs = {p: load_kalman_config(p) for p in args.kalman}
     if args.changes:
-        configs = {p: KalmanConfig.from_dict({**c.to_dict(), "kalman": {**c.to_dict()["kalman"], **dict(args.changes)}},
-                                             f"{p} --with") for p, c in configs.items()}
+        configs = {p: with_changes(c, args.changes, f"{p} --with") for p, c in configs.items()}
     ests = {p: kalman(c) for p, c in configs.items()}
     ests.update({p: climber(p) for p in args.climber})
     banks = {p for p, c in configs.items() if c.hypotheses > 1} if args.bank_oracle else set()

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from bench_scripts import load_bench
+from evo.errors import ConfigError
 from evo.estimator.kalman import KalmanConfig, KalmanEstimator
 from evo.fitness.aligned import aligned_frame_errors
 
@@ -36,6 +37,10 @@ def test_config_overrides_parse_toml_values_and_name_what_is_wrong(bench):
     for bad, named in (("pul=1", "pul"), ("hypotheses", "KEY=VALUE"), ("pull=[0, 0", "pull")):
         with pytest.raises(argparse.ArgumentTypeError, match=named):
             bench.config_override(bad)
+    changed = bench.with_changes(KalmanConfig(), [bench.config_override("hypotheses=8")], "k.toml --with")
+    assert changed == replace(KalmanConfig(), hypotheses=8)
+    with pytest.raises(ConfigError, match=r"k\.toml --with: .*hypotheses"):
+        bench.with_changes(KalmanConfig(), [("hypotheses", 0)], "k.toml --with")
 
 
 def test_noise_overrides_reach_every_scenario(bench):
