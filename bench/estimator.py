@@ -4,7 +4,7 @@ same config without it, on one stream with MotionPlus rates (issue 13: within 30
 kalman family's filter (compiled, one core, on the same scenario); and of the simulator.
 
     python bench/estimator.py [--duration 60] [--reference-frames 120] [--config TOML] [--kalman TOML]
-        [--kalman-gyro TOML] [--kalman-bank TOML]
+        [--kalman-gyro TOML] [--kalman-bank TOML] [--kalman-fit TOML]
 
 The kalman filter also runs with and without its gyro measurement on one stream with gyros
 (the climber's gyro stream: the scenario with training gyro noise and a 1-s calibration lead-in);
@@ -53,6 +53,8 @@ def main() -> None:
     ap.add_argument("--kalman-gyro", help="kalman gyro config TOML (default: gyro_config() of --kalman)")
     ap.add_argument("--kalman-bank", help="kalman config TOML with a bank (default: --kalman with the bank of "
                     "a bank space, evo.estimator.kalman.space.BANK)")
+    ap.add_argument("--kalman-fit", help="kalman config TOML with the units' fits (default: --kalman-bank with "
+                    "fit_offsets and fit_axes on)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sim-seconds", type=float, default=30000.0, help="scenario seconds for the simulator rate")
     args = ap.parse_args()
@@ -95,6 +97,14 @@ def main() -> None:
     kb_rate = best_rate(lambda: kb.run(t, obs), len(t), args.repeats)
     ks_rate = best_rate(lambda: ks.run(t, obs), len(t), args.repeats)
 
+    # the units' fits against the same config without them
+    fcfg = load_kalman_config(args.kalman_fit) if args.kalman_fit else replace(bcfg, fit_offsets=True, fit_axes=True)
+    kfit = KalmanEstimator(fcfg, sc.geometry)
+    knofit = KalmanEstimator(replace(fcfg, fit_offsets=False, fit_axes=False), sc.geometry)
+    kfit.run(t[:3 * fcfg.spawn_every], obs[:3 * fcfg.spawn_every])
+    kfit_rate = best_rate(lambda: kfit.run(t, obs), len(t), args.repeats)
+    knofit_rate = best_rate(lambda: knofit.run(t, obs), len(t), args.repeats)
+
     # the same filter with and without the gyro measurement, on one stream with gyros
     gcfg = load_kalman_config(args.kalman_gyro) if args.kalman_gyro else gyro_config(kcfg)
     plain = replace(gcfg, gyro=False, gyro_bias=False)
@@ -125,6 +135,8 @@ def main() -> None:
         print(f"kalman ref {kref:12,.1f} frames/s   ({kn} frames, plain numpy; ratio {kf_rate / kref:,.0f} x)")
     print(f"kalman bank{kb_rate:12,.0f} frames/s   ({bcfg.hypotheses} hypotheses, a twin search every "
           f"{bcfg.spawn_every} frames; {kb_rate / ks_rate:.2f} x its single filter, {ks_rate:,.0f} frames/s)")
+    print(f"kalman fit {kfit_rate:12,.0f} frames/s   (the units' fits, {fcfg.hypotheses} hypothesis(es); "
+          f"{kfit_rate / knofit_rate:.2f} x the same config without them, {knofit_rate:,.0f} frames/s)")
     print(f"kalman -g  {kp_rate:12,.0f} frames/s   ({len(gf.t)} frames with gyros, the gyro config without its gyro)")
     print(f"kalman +g  {kg_rate:12,.0f} frames/s   (same stream, gyro measurement"
           f"{' and gyro biases' if gcfg.gyro_bias else ''}; {kg_rate / kp_rate:.2f} x without)")

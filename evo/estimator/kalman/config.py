@@ -34,9 +34,14 @@ TOML form (a top-level ``family = "kalman"`` names the family; ``[provenance]`` 
     spawn_distance = 0.05     # m: a twin this far from every filter gets one of its own
     forget = 0.9              # per-frame discount of a filter's prediction misfit
     pull = [..7 pulls to the middle of the limits, one per joint, rad⁻²·s⁻¹; 0: none..]
+    fit_offsets = false       # fit each unit's zero offsets while running
+    fit_axes = false          # fit where the upper-arm and forearm units see the elbow's axis
+    offset_prior = 0.7        # s of readings the offsets' prior (none) weighs as
+    axis_prior = 0.9          # s of readings the axes' prior (nominal) weighs as
+    axis_dynamics = 2.0       # m/s²: frames with this much dynamic part count half in the axes' fit
 
 Every key from ``gyro`` on is optional, and its default is the filter without gyros (or
-without a bank, or without a pull), so every kalman config file written before them loads
+without a bank, a pull or fits), so every kalman config file written before them loads
 and means what it meant. Every deviation must be a positive number, every pull a number
 ≥ 0; errors name the file and the key.
 """
@@ -90,6 +95,11 @@ SCHEMA: dict[str, dict[str, Any]] = {
         "spawn_distance": (Interval(0.0, 10.0, lo_open=True), False),
         "forget": (Interval(0.0, 1.0, lo_open=True), False),
         "pull": (ListOf(Interval(0.0, MAX_DEVIATION), 7), False),
+        "fit_offsets": (IsBool, False),
+        "fit_axes": (IsBool, False),
+        "offset_prior": (_deviation, False),
+        "axis_prior": (_deviation, False),
+        "axis_dynamics": (_deviation, False),
     },
 }
 
@@ -144,6 +154,17 @@ class KalmanConfig:
             "this angle is the middle of its limits", made after every update (0: none). It
             is the prior of where an angle the readings leave free lies, most of all the
             hand's turn about the vertical (docs/model.md "The pull to the middle of the limits").
+        fit_offsets: fit each unit's zero offsets while running: a sphere fit of the readings
+            less the leading filter's dynamic part (:mod:`evo.estimator.kalman.selfcal`;
+            docs/model.md "Fitting the units while running").
+        fit_axes: fit where the upper-arm and forearm units see the elbow's axis (a mount
+            tilted about x or y moves it) and turn their readings so.
+        offset_prior: the offsets' prior (none) weighs as much as this many seconds of
+            readings from every direction.
+        axis_prior: the axes' prior (nominal mounts) weighs as much as this many seconds.
+        axis_dynamics: a frame counts 1 / (1 + |d|²/axis_dynamics²) in the axes' fit, d the
+            dynamic part of the upper-arm and forearm readings (m/s²): motion breaks the hinge
+            constraint.
     """
 
     process: tuple[float, ...] = (338.0, 32.4, 31.1, 44.7, 23.5, 13.7, 13.8)
@@ -174,6 +195,11 @@ class KalmanConfig:
     spawn_distance: float = 0.05
     forget: float = 0.9
     pull: tuple[float, ...] = (0.0,) * 7
+    fit_offsets: bool = False
+    fit_axes: bool = False
+    offset_prior: float = 0.7
+    axis_prior: float = 0.9
+    axis_dynamics: float = 2.0
     provenance: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
@@ -234,7 +260,7 @@ class KalmanConfig:
             elif name.startswith("gyro_") and name[len("gyro_"):] in SENSORS:
                 gyro[SENSORS.index(name[len("gyro_"):])] = value
             elif name in ("init_angle", "init_rate", "init_accel", "bias_init", "bias_walk", "gyro_bias_init",
-                          "gyro_bias_walk", "calibration_angle"):
+                          "gyro_bias_walk", "calibration_angle", *FIT_GENE_NAMES):
                 scalars[name] = value
             else:
                 raise ConfigError(f"unknown kalman gene {name!r}")
@@ -249,7 +275,7 @@ def _body(c: KalmanConfig) -> dict[str, Any]:
             "iterations": c.iterations, "saturation": c.saturation, "start": c.start, "clamp": c.clamp,
             "candidates": c.candidates, "candidate_prior": c.candidate_prior, "bias": c.bias, "bias_init": c.bias_init,
             "bias_walk": c.bias_walk, **_optional_body(c, GYRO_KEYS), **_optional_body(c, BANK_KEYS),
-            **_optional_body(c, PULL_KEYS)}
+            **_optional_body(c, PULL_KEYS), **_optional_body(c, FIT_KEYS)}
 
 
 #: The keys added for gyros (issue 13) and their defaults.
@@ -261,6 +287,9 @@ GYRO_KEYS: tuple[str, ...] = ("gyro", "gyro_measurement", "gyro_bias", "gyro_bia
 BANK_KEYS: tuple[str, ...] = ("hypotheses", "spawn_every", "spawn_starts", "spawn_distance", "forget")
 #: The pull to the middle of the limits (issue 11), written only when some joint has one.
 PULL_KEYS: tuple[str, ...] = ("pull",)
+#: The units' fits while running (issue 11), written only when one differs from its default.
+FIT_KEYS: tuple[str, ...] = ("fit_offsets", "fit_axes", "offset_prior", "axis_prior", "axis_dynamics")
+FIT_GENE_NAMES: tuple[str, ...] = ("offset_prior", "axis_prior", "axis_dynamics")
 
 
 def _optional_body(c: KalmanConfig, keys: tuple[str, ...]) -> dict[str, Any]:
@@ -289,6 +318,9 @@ KALMAN_GYRO_GENES: tuple[tuple[str, float, float], ...] = (
 #: The pull genes (issue 11), in a space only when asked for (:class:`KalmanSpace` ``pull``):
 #: the wrist's three joints, whose turn about the vertical the readings leave free.
 KALMAN_PULL_GENES: tuple[tuple[str, float, float], ...] = tuple((f"pull_a{j}", 0.01, 100.0) for j in (5, 6, 7))
+#: The fit genes (issue 11), in a space only when asked for (:class:`KalmanSpace` ``fit``).
+KALMAN_FIT_GENES: tuple[tuple[str, float, float], ...] = (
+    ("offset_prior", 0.05, 20.0), ("axis_prior", 0.05, 20.0), ("axis_dynamics", 0.1, 20.0))
 #: The gyro form's genes: the deviations but ``init_angle`` (the calibration start has
 #: ``calibration_angle`` instead), then the gyro genes.
 KALMAN_GENES_WITH_GYRO: tuple[tuple[str, float, float], ...] = (

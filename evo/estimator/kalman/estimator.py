@@ -28,6 +28,7 @@ from evo.arm.sensor import dequantise
 from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
 from evo.estimator.estimator import Estimator
 from evo.estimator.family import gyro_rows, require_gyro, stream_frame
+from evo.estimator.kalman import selfcal
 from evo.estimator.kalman.bank import SPAWN_SEED, far_twins, twins
 from evo.estimator.kalman.config import KalmanConfig
 from evo.estimator.kalman.filter import M_N, M_REPAIRS, SAT_DROP, SAT_KEEP, SAT_ONESIDED, run_filter
@@ -98,6 +99,21 @@ class KalmanEstimator:
         self._dropped_repairs = 0
         self._bank_frames = 0
         self._rng = np.random.default_rng(SPAWN_SEED)
+        # the units' fits (config.fit_offsets, fit_axes): their sums and estimates, the last frame's time
+        self._fit = selfcal.new_state()
+        self._fit_t: float | None = None
+
+    @property
+    def fitting(self) -> bool:
+        """Whether the filter fits the units while it runs (offsets or axes)."""
+        return self.config.fit_offsets or self.config.fit_axes
+
+    @property
+    def fitted(self) -> dict[str, np.ndarray]:
+        """What the fits hold now: "offsets" (3, 3) m/s² per unit and axis, "axes" (2, 3) where
+        the upper-arm and forearm units see the elbow's axis (nominal: e_z)."""
+        q = self._fit["q"]
+        return {"offsets": self._fit["b"].copy(), "axes": np.array([q[u].T @ [0.0, 0.0, 1.0] for u in range(2)])}
 
     @property
     def repairs(self) -> int:
@@ -170,7 +186,7 @@ class KalmanEstimator:
                 self._candidates.run(t, readings)
         else:
             cand = np.zeros((len(t), 7))
-        if c.hypotheses > 1:
+        if c.hypotheses > 1 or self.fitting:
             self._run_bank(t, readings, g, has, cand, out[k0:])
         else:
             self._run_one(self._x, self._p, self._mem, t, readings, g, has, cand, out[k0:], np.empty(0))
@@ -185,16 +201,27 @@ class KalmanEstimator:
 
     def _run_bank(self, t, readings, g, has, cand, out) -> None:
         """The hypothesis bank of :mod:`evo.estimator.kalman.bank`, frame by frame (so a
-        stream fed in pieces gives the bits of one batch)."""
+        stream fed in pieces gives the bits of one batch); with fits, each frame corrected by
+        what the frames before it gave and then observed (:mod:`evo.estimator.kalman.selfcal`).
+        One hypothesis and fits: the same loop with one filter and no spawns."""
         c = self.config
         if not self._bank:
             self._bank, self._scores = [[self._x, self._p, self._mem]], [0.0]
         one, nis = np.empty((1, 7)), np.empty(1)
+        fit, f = self.fitting, self._fit
+        zk, gk, dyn = np.empty((1, 3, 3)), np.empty((1, 3, 3)), np.empty((3, 3))
         for k in range(len(t)):
             rows = slice(k, k + 1)
+            z, gr = readings[rows], g[rows]
+            if fit:
+                selfcal.correct(readings[k], f["b"], f["q"], SAT_LOW, SAT_HIGH, zk[0])
+                z = zk
+                if has:
+                    selfcal.turn_rates(g[k], f["q"], gk[0])
+                    gr = gk
             best, best_score = 0, np.inf
             for i, (x, p, mem) in enumerate(self._bank):
-                self._run_one(x, p, mem, t[rows], readings[rows], g[rows], has, cand[rows], one, nis)
+                self._run_one(x, p, mem, t[rows], z, gr, has, cand[rows], one, nis)
                 self._scores[i] = c.forget * self._scores[i] + float(nis[0])
                 if self._scores[i] < best_score:  # ties: the older filter
                     best, best_score = i, self._scores[i]
@@ -202,7 +229,14 @@ class KalmanEstimator:
             if self.on_bank_frame is not None:
                 self.on_bank_frame(np.array([h[0][:7] for h in self._bank]), best)
             self._bank_frames += 1
-            if self._bank_frames % c.spawn_every == 0:
+            if fit:
+                dt = float(t[k]) - self._fit_t if self._fit_t is not None else 0.0
+                self._fit_t = float(t[k])
+                selfcal.dynamic_part(self._bank[best][0], self._nd, self._arm, self.geometry.side == "right", dyn)
+                selfcal.observe(readings[k], dt, dyn, c.fit_offsets, c.fit_axes,
+                                c.offset_prior * selfcal.OFFSET_INFORMATION, c.axis_prior * selfcal.AXIS_INFORMATION,
+                                c.axis_dynamics, SAT_LOW, SAT_HIGH, f["a"], f["r"], f["b"], f["s"], f["p"], f["q"])
+            if c.hypotheses > 1 and self._bank_frames % c.spawn_every == 0:
                 self._spawn(best)
 
     def _spawn(self, best: int) -> None:

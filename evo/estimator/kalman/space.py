@@ -22,12 +22,18 @@ With the pull to the middle of the limits (``KalmanSpace(pull=True)``, a space f
 (:data:`~evo.estimator.kalman.config.KALMAN_PULL_GENES`, seeded at :data:`PULL`; docs/model.md
 "The pull to the middle of the limits"); the other joints have none.
 
+With the units' fits (``KalmanSpace(fit=True)``, a space file's ``fit = true``): every filter
+fits the units' offsets and elbow axes while it runs, and the fits' priors are genes
+(:data:`~evo.estimator.kalman.config.KALMAN_FIT_GENES`, seeded at the config's defaults;
+docs/model.md "Fitting the units while running").
+
 A space file::
 
     family = "kalman"
     gyro = true         # optional (default false): the gyro genes and the gyro structure
     bank = true         # optional (default false): the hypothesis bank
     pull = true         # optional (default false): the wrist's pull genes
+    fit = true          # optional (default false): the units' fits and their genes
     [ranges]            # optional: [low, high] per gene name, replacing the default range
     process_a1 = [1.0, 3000.0]
 """
@@ -41,7 +47,8 @@ import numpy as np
 
 from evo.errors import ConfigError
 from evo.estimator.kalman.config import (FAMILY, KALMAN_GENES, KALMAN_GENES_WITH_GYRO, KALMAN_GYRO_GENES,
-                                         KALMAN_PULL_GENES, SENSORS, KalmanConfig, gyro_config)
+                                         KALMAN_FIT_GENES, KALMAN_PULL_GENES, SENSORS, KalmanConfig,
+                                         gyro_config)
 from evo.schema import Interval, IsBool, NumberOrRange
 from evo.search.genes import Gene, GeneSpace
 
@@ -77,12 +84,16 @@ class KalmanSpace:
         pull: the wrist's pulls to the middle of the limits are genes
             (:data:`~evo.estimator.kalman.config.KALMAN_PULL_GENES`, appended to ``ranges``
             unless it has them), seeded at :data:`PULL`.
+        fit: every filter fits the units (``fit_offsets``, ``fit_axes``), and the fits'
+            priors are genes (:data:`~evo.estimator.kalman.config.KALMAN_FIT_GENES`, appended
+            to ``ranges`` unless it has them), seeded at the config's defaults.
     """
 
     ranges: tuple[tuple[str, float, float], ...] = KALMAN_GENES
     gyro: bool = False
     bank: bool = False
     pull: bool = False
+    fit: bool = False
     genes: GeneSpace = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -96,6 +107,11 @@ class KalmanSpace:
             object.__setattr__(self, "ranges", (*self.ranges, *KALMAN_PULL_GENES))
         if not self.pull and any(n in pull_names for n, _, _ in self.ranges):
             raise ConfigError("pull genes belong to a kalman space with pull = true")
+        fit_names = {n for n, _, _ in KALMAN_FIT_GENES}
+        if self.fit and not any(n in fit_names for n, _, _ in self.ranges):
+            object.__setattr__(self, "ranges", (*self.ranges, *KALMAN_FIT_GENES))
+        if not self.fit and any(n in fit_names for n, _, _ in self.ranges):
+            raise ConfigError("fit genes belong to a kalman space with fit = true")
         object.__setattr__(self, "genes", GeneSpace(tuple(Gene(n, "log", lo, hi) for n, lo, hi in self.ranges)))
 
     @property
@@ -103,7 +119,8 @@ class KalmanSpace:
         """The config whose structure (everything but the genes) the space fixes."""
         base = gyro_config() if self.gyro else KalmanConfig()
         base = replace(base, **BANK) if self.bank else base
-        return replace(base, pull=PULL) if self.pull else base
+        base = replace(base, pull=PULL) if self.pull else base
+        return replace(base, fit_offsets=True, fit_axes=True) if self.fit else base
 
     def decode(self, genome: Sequence[float]) -> KalmanConfig:
         g = self.genes.check_genome(genome)
@@ -118,6 +135,7 @@ class KalmanSpace:
             form = "gyro form (gyro_config())" if self.gyro else "defaults"
             form += " with the hypothesis bank" if self.bank else ""
             form += " with the wrist's pull (none on a1..a4)" if self.pull else ""
+            form += " with the units' fits" if self.fit else ""
             raise ConfigError(f"this kalman space fixes the filter's structure at the {form}; "
                               "the config differs outside the deviations")
         out = []
@@ -147,6 +165,8 @@ class KalmanSpace:
             out["bank"] = True
         if self.pull:
             out["pull"] = True
+        if self.fit:
+            out["fit"] = True
         out["ranges"] = {n: [float(lo), float(hi)] for n, lo, hi in self.ranges}
         return out
 
@@ -154,11 +174,13 @@ class KalmanSpace:
     def from_dict(data: Any, source: str = "<space>") -> "KalmanSpace":
         if not isinstance(data, dict) or data.get("family") != FAMILY:
             raise ConfigError(f"{source}: family: not a kalman space")
-        unknown = set(data) - {"family", "gyro", "bank", "pull", "ranges"}
+        unknown = set(data) - {"family", "gyro", "bank", "pull", "fit", "ranges"}
         if unknown:
-            raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r} (known: family, gyro, bank, pull, ranges)")
+            raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r} "
+                              "(known: family, gyro, bank, pull, fit, ranges)")
         gyro, bank, pull = data.get("gyro", False), data.get("bank", False), data.get("pull", False)
-        for key, value in (("gyro", gyro), ("bank", bank), ("pull", pull)):
+        fit = data.get("fit", False)
+        for key, value in (("gyro", gyro), ("bank", bank), ("pull", pull), ("fit", fit)):
             msg = IsBool.error(value)
             if msg:
                 raise ConfigError(f"{source}: {key} {msg}")
@@ -166,7 +188,8 @@ class KalmanSpace:
         if not isinstance(given, dict):
             raise ConfigError(f"{source}: [ranges] must be a table")
         known = {n: (lo, hi) for n, lo, hi in (*(KALMAN_GENES_WITH_GYRO if gyro else KALMAN_GENES),
-                                               *(KALMAN_PULL_GENES if pull else ()))}
+                                               *(KALMAN_PULL_GENES if pull else ()),
+                                               *(KALMAN_FIT_GENES if fit else ()))}
         for k, v in given.items():
             if k not in known:
                 raise ConfigError(f"{source}: [ranges] unknown gene {k!r} (known: {', '.join(known)})")
@@ -174,7 +197,7 @@ class KalmanSpace:
             if msg:
                 raise ConfigError(f"{source}: [ranges] {k} {msg}")
         return KalmanSpace(tuple((n, *(float(x) for x in given.get(n, known[n]))) for n in known), gyro=gyro,
-                           bank=bank, pull=pull)
+                           bank=bank, pull=pull, fit=fit)
 
 
 def default_space(gyro: bool = False) -> KalmanSpace:
