@@ -31,11 +31,15 @@ def test_kernel_equals_reference_for_evolved_configs(path):
     t, obs, gyro = sc.frames.t, sc.frames.observed, sc.frames.gyro
     if isinstance(config, KalmanConfig):
         # the filter is chaotic over long streams: compiled and plain agree to rounding at the
-        # start. The reference is one filter: a bank's is the filter each of its hypotheses runs.
-        config = replace(config, hypotheses=1)
+        # start. The reference is one filter: a bank's is the filter each of its hypotheses runs,
+        # on the readings the units' fits have corrected (the fits: tests/test_kalman_selfcal.py).
+        config = replace(config, hypotheses=1, fit_offsets=False, fit_axes=False)
         fast = KalmanEstimator(config, sc.geometry).run(t[:60], obs[:60], gyro[:60])
         ref = kalman_reference.estimate(t[:60], obs[:60], config, sc.geometry, gyro[:60])
-        assert np.abs(fast - ref).max() <= 1e-6
+        # rounding for 30 frames; then the chaos may grow it (kalman-fit-slow: 5e-9 at frame
+        # 30, 1e-7 at 40, 2e-6 at 60)
+        assert np.abs(fast - ref)[:30].max() <= 1e-7
+        assert np.abs(fast - ref).max() <= 1e-5
         return
     fast = Estimator(config, sc.geometry).run(t, obs, gyro)
     ref = Estimator(config, sc.geometry, backend="reference").run(t, obs, gyro)
