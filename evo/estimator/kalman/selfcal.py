@@ -1,8 +1,9 @@
 """Self-calibration of the units while the filter runs: each unit's zero offsets, and where
 the upper-arm and forearm units see the elbow's axis (issue 11; docs/model.md "Fitting the
-units while running"). The thesis's units were calibrated by hand; its simulator, like real
-WiiMotes, has offsets of a few counts and mounts tilted by a few degrees, which an estimator
-that assumes nominal units takes for a different pose.
+units while running"). The thesis's conclusion names the calibration of sensors placed off where
+the algorithm expects them, and of specific noise sources, as further work. evo's held-out
+units, like real WiiMotes, have offsets of a few counts and mounts tilted by a few degrees,
+which an estimator that assumes nominal units takes for a different pose.
 
 **Offsets: a sphere fit.** At rest a unit reads gravity, ``|s - b| = g`` for its offsets b;
 in motion it also reads its dynamic part, which slow motion does not make small enough
