@@ -20,6 +20,7 @@ from evo.estimator.kalman.config import BANK_KEYS
 from evo.estimator.kalman.model import arm_numbers
 from evo.fitness.aligned import aligned_frame_errors
 from evo.fitness.scenario import NoiseSpec, ScenarioSpec
+from kalman_helpers import left_and_mirrored_right  # tests/ is on the path (conftest)
 
 BANK = replace(KalmanConfig(), hypotheses=3)
 LOWER, UPPER = np.array(DEFAULT_GEOMETRY.limits.lower), np.array(DEFAULT_GEOMETRY.limits.upper)
@@ -164,11 +165,7 @@ def test_evolve_searches_the_deviations_of_a_bank(tmp_path):
 
 
 def test_a_right_arm_bank_is_the_mirrored_left_arm_bank(scenario):
-    t, obs = scenario.frames.t[:120], scenario.frames.observed[:120]
-    mirrored = obs.copy()
-    mirrored[..., 1] *= -1.0
-    left = KalmanEstimator(BANK, scenario.geometry).run(t, obs)
-    right = KalmanEstimator(BANK, replace(scenario.geometry, side="right")).run(t, mirrored)
+    left, right = left_and_mirrored_right(BANK, scenario, 120)
     assert np.allclose(left, right, atol=1e-9)
 
 

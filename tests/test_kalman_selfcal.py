@@ -22,6 +22,7 @@ from evo.estimator.kalman.config import FIT_KEYS, KALMAN_FIT_GENES
 from evo.estimator.kalman.estimator import SAT_HIGH, SAT_LOW
 from evo.fitness.aligned import aligned_error_sums
 from evo.fitness.scenario import NoiseSpec, ScenarioSpec, misplace, streams
+from kalman_helpers import left_and_mirrored_right  # tests/ is on the path (conftest)
 
 FITS = replace(KalmanConfig(), fit_offsets=True, fit_axes=True)
 LOWER, UPPER = np.array(DEFAULT_GEOMETRY.limits.lower), np.array(DEFAULT_GEOMETRY.limits.upper)
@@ -158,12 +159,7 @@ def test_the_fits_learn_the_units_of_a_simulated_stream_and_the_pose_gains(slow)
 
 
 def test_a_right_arm_with_fits_is_the_mirrored_left_arm(slow):
-    _, sc = slow
-    t, obs = sc.frames.t[:150], sc.frames.observed[:150]
-    mirrored = obs.copy()
-    mirrored[..., 1] *= -1.0
-    left = KalmanEstimator(FITS, sc.geometry).run(t, obs)
-    right = KalmanEstimator(FITS, replace(sc.geometry, side="right")).run(t, mirrored)
+    left, right = left_and_mirrored_right(FITS, slow[1], 150)
     assert np.allclose(left, right, atol=1e-9)
 
 

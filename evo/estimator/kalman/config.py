@@ -289,7 +289,6 @@ BANK_KEYS: tuple[str, ...] = ("hypotheses", "spawn_every", "spawn_starts", "spaw
 PULL_KEYS: tuple[str, ...] = ("pull",)
 #: The units' fits while running (issue 11), written only when one differs from its default.
 FIT_KEYS: tuple[str, ...] = ("fit_offsets", "fit_axes", "offset_prior", "axis_prior", "axis_dynamics")
-FIT_GENE_NAMES: tuple[str, ...] = ("offset_prior", "axis_prior", "axis_dynamics")
 
 
 def _optional_body(c: KalmanConfig, keys: tuple[str, ...]) -> dict[str, Any]:
@@ -321,6 +320,7 @@ KALMAN_PULL_GENES: tuple[tuple[str, float, float], ...] = tuple((f"pull_a{j}", 0
 #: The fit genes (issue 11), in a space only when asked for (:class:`KalmanSpace` ``fit``).
 KALMAN_FIT_GENES: tuple[tuple[str, float, float], ...] = (
     ("offset_prior", 0.05, 20.0), ("axis_prior", 0.05, 20.0), ("axis_dynamics", 0.1, 20.0))
+FIT_GENE_NAMES: tuple[str, ...] = tuple(n for n, _, _ in KALMAN_FIT_GENES)
 #: The gyro form's genes: the deviations but ``init_angle`` (the calibration start has
 #: ``calibration_angle`` instead), then the gyro genes.
 KALMAN_GENES_WITH_GYRO: tuple[tuple[str, float, float], ...] = (

@@ -209,6 +209,8 @@ class KalmanEstimator:
             self._bank, self._scores = [[self._x, self._p, self._mem]], [0.0]
         one, nis = np.empty((1, 7)), np.empty(1)
         fit, f = self.fitting, self._fit
+        mirror = self.geometry.side == "right"
+        offset_lam, axis_lam = c.offset_prior * selfcal.OFFSET_INFORMATION, c.axis_prior * selfcal.AXIS_INFORMATION
         zk, gk, dyn = np.empty((1, 3, 3)), np.empty((1, 3, 3)), np.empty((3, 3))
         for k in range(len(t)):
             rows = slice(k, k + 1)
@@ -232,9 +234,8 @@ class KalmanEstimator:
             if fit:
                 dt = float(t[k]) - self._fit_t if self._fit_t is not None else 0.0
                 self._fit_t = float(t[k])
-                selfcal.dynamic_part(self._bank[best][0], self._nd, self._arm, self.geometry.side == "right", dyn)
-                selfcal.observe(readings[k], dt, dyn, c.fit_offsets, c.fit_axes,
-                                c.offset_prior * selfcal.OFFSET_INFORMATION, c.axis_prior * selfcal.AXIS_INFORMATION,
+                selfcal.dynamic_part(self._bank[best][0], self._nd, self._arm, mirror, dyn)
+                selfcal.observe(readings[k], dt, dyn, c.fit_offsets, c.fit_axes, offset_lam, axis_lam,
                                 c.axis_dynamics, SAT_LOW, SAT_HIGH, f["a"], f["r"], f["b"], f["s"], f["p"], f["q"])
             if c.hypotheses > 1 and self._bank_frames % c.spawn_every == 0:
                 self._spawn(best)
