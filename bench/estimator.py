@@ -4,13 +4,14 @@ same config without it, on one stream with MotionPlus rates (issue 13: within 30
 kalman family's filter (compiled, one core, on the same scenario); and of the simulator.
 
     python bench/estimator.py [--duration 60] [--reference-frames 120] [--config TOML] [--kalman TOML]
-        [--kalman-gyro TOML] [--kalman-bank TOML] [--kalman-fit TOML]
+        [--kalman-gyro TOML] [--kalman-bank TOML] [--kalman-fit TOML] [--kalman-readout TOML]
 
 The kalman filter also runs with and without its gyro measurement on one stream with gyros
 (the climber's gyro stream: the scenario with training gyro noise and a 1-s calibration lead-in);
 issue 13's target is the gyro form within 30 % of the speed without. The kalman filter's
 hypothesis bank (issue 11; evo.estimator.kalman.bank) runs next to its single filter (the same
-config with ``hypotheses = 1``) on the kernel's stream.
+config with ``hypotheses = 1``) on the kernel's stream, and so do the units' fits and the
+hand's read-out (evo.estimator.kalman.selfcal, readout), each next to its config without it.
 
 The kernel runs on one core (numba, compiled before timing); the reference runs on the
 first --reference-frames frames of the same scenario (it is slow). Each rate is the best of
@@ -55,6 +56,8 @@ def main() -> None:
                     "a bank space, evo.estimator.kalman.space.BANK)")
     ap.add_argument("--kalman-fit", help="kalman config TOML with the units' fits (default: --kalman-bank with "
                     "fit_offsets and fit_axes on)")
+    ap.add_argument("--kalman-readout", help="kalman config TOML with the hand's read-out (default: --kalman-fit "
+                    "with hand_readout = 0.6)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sim-seconds", type=float, default=30000.0, help="scenario seconds for the simulator rate")
     args = ap.parse_args()
@@ -105,6 +108,13 @@ def main() -> None:
     kfit_rate = best_rate(lambda: kfit.run(t, obs), len(t), args.repeats)
     knofit_rate = best_rate(lambda: knofit.run(t, obs), len(t), args.repeats)
 
+    # the hand's read-out against the same config without it
+    rcfg = load_kalman_config(args.kalman_readout) if args.kalman_readout else replace(fcfg, hand_readout=0.6)
+    kro, knoro = KalmanEstimator(rcfg, sc.geometry), KalmanEstimator(replace(rcfg, hand_readout=0.0), sc.geometry)
+    kro.run(t[:3 * rcfg.spawn_every], obs[:3 * rcfg.spawn_every])
+    kro_rate = best_rate(lambda: kro.run(t, obs), len(t), args.repeats)
+    knoro_rate = best_rate(lambda: knoro.run(t, obs), len(t), args.repeats)
+
     # the same filter with and without the gyro measurement, on one stream with gyros
     gcfg = load_kalman_config(args.kalman_gyro) if args.kalman_gyro else gyro_config(kcfg)
     plain = replace(gcfg, gyro=False, gyro_bias=False)
@@ -137,6 +147,8 @@ def main() -> None:
           f"{bcfg.spawn_every} frames; {kb_rate / ks_rate:.2f} x its single filter, {ks_rate:,.0f} frames/s)")
     print(f"kalman fit {kfit_rate:12,.0f} frames/s   (the units' fits, {fcfg.hypotheses} hypothesis(es); "
           f"{kfit_rate / knofit_rate:.2f} x the same config without them, {knofit_rate:,.0f} frames/s)")
+    print(f"kalman ro  {kro_rate:12,.0f} frames/s   (the hand's read-out, deviation {rcfg.hand_readout:g} rad; "
+          f"{kro_rate / knoro_rate:.2f} x the same config without it, {knoro_rate:,.0f} frames/s)")
     print(f"kalman -g  {kp_rate:12,.0f} frames/s   ({len(gf.t)} frames with gyros, the gyro config without its gyro)")
     print(f"kalman +g  {kg_rate:12,.0f} frames/s   (same stream, gyro measurement"
           f"{' and gyro biases' if gcfg.gyro_bias else ''}; {kg_rate / kp_rate:.2f} x without)")

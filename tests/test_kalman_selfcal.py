@@ -42,7 +42,7 @@ def observe_all(frames: np.ndarray, offsets: bool, axes: bool, offset_prior: flo
     d = np.zeros((3, 3)) if dyn is None else dyn
     for raw in frames:
         selfcal.observe(raw, 0.03, d, offsets, axes, offset_prior * selfcal.OFFSET_INFORMATION,
-                        axis_prior * selfcal.AXIS_INFORMATION, 2.0, SAT_LOW, SAT_HIGH,
+                        axis_prior * selfcal.AXIS_INFORMATION, 2.0, 0.0, SAT_LOW, SAT_HIGH,
                         f["a"], f["r"], f["b"], f["s"], f["p"], f["q"])
     return f
 

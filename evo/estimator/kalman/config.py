@@ -39,9 +39,12 @@ TOML form (a top-level ``family = "kalman"`` names the family; ``[provenance]`` 
     offset_prior = 0.7        # s of readings the offsets' prior (none) weighs as
     axis_prior = 0.9          # s of readings the axes' prior (nominal) weighs as
     axis_dynamics = 2.0       # m/s²: frames with this much dynamic part count half in the axes' fit
+    offset_dynamics = 0.0     # m/s²: the same in each unit's offsets' fit (0: every frame counts whole)
+    hand_readout = 0.0        # rad: the filter's belief about the hand's turn about the vertical
+                              # in the read-out by the limits' prior (0: off, read out as filtered)
 
 Every key from ``gyro`` on is optional, and its default is the filter without gyros (or
-without a bank, a pull or fits), so every kalman config file written before them loads
+without a bank, a pull, fits or the hand's read-out), so every kalman config file written before them loads
 and means what it meant. Every deviation must be a positive number, every pull a number
 ≥ 0; errors name the file and the key.
 """
@@ -100,6 +103,8 @@ SCHEMA: dict[str, dict[str, Any]] = {
         "offset_prior": (_deviation, False),
         "axis_prior": (_deviation, False),
         "axis_dynamics": (_deviation, False),
+        "offset_dynamics": (Interval(0.0, MAX_DEVIATION), False),
+        "hand_readout": (Interval(0.0, 100.0), False),
     },
 }
 
@@ -165,6 +170,14 @@ class KalmanConfig:
         axis_dynamics: a frame counts 1 / (1 + |d|²/axis_dynamics²) in the axes' fit, d the
             dynamic part of the upper-arm and forearm readings (m/s²): motion breaks the hinge
             constraint.
+        offset_dynamics: likewise, a unit's frame counts 1 / (1 + |d|²/offset_dynamics²) in
+            its offsets' fit, d its dynamic part (m/s²), the part the leader gets most wrong;
+            0: every frame counts by its interval alone.
+        hand_readout: read the wrist's angles out by the least expected error along the hand's
+            turn about the vertical, the direction the readings leave free, under the prior
+            of angles uniform within the limits times a Gaussian of this deviation (rad)
+            about the filter's turn; the filter's state is not changed (0: off;
+            :mod:`evo.estimator.kalman.readout`, docs/model.md "Reading out the hand's turn").
     """
 
     process: tuple[float, ...] = (338.0, 32.4, 31.1, 44.7, 23.5, 13.7, 13.8)
@@ -200,6 +213,8 @@ class KalmanConfig:
     offset_prior: float = 0.7
     axis_prior: float = 0.9
     axis_dynamics: float = 2.0
+    offset_dynamics: float = 0.0
+    hand_readout: float = 0.0
     provenance: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
@@ -260,7 +275,7 @@ class KalmanConfig:
             elif name.startswith("gyro_") and name[len("gyro_"):] in SENSORS:
                 gyro[SENSORS.index(name[len("gyro_"):])] = value
             elif name in ("init_angle", "init_rate", "init_accel", "bias_init", "bias_walk", "gyro_bias_init",
-                          "gyro_bias_walk", "calibration_angle", *FIT_GENE_NAMES):
+                          "gyro_bias_walk", "calibration_angle", *FIT_GENE_NAMES, "hand_readout"):
                 scalars[name] = value
             else:
                 raise ConfigError(f"unknown kalman gene {name!r}")
@@ -275,7 +290,7 @@ def _body(c: KalmanConfig) -> dict[str, Any]:
             "iterations": c.iterations, "saturation": c.saturation, "start": c.start, "clamp": c.clamp,
             "candidates": c.candidates, "candidate_prior": c.candidate_prior, "bias": c.bias, "bias_init": c.bias_init,
             "bias_walk": c.bias_walk, **_optional_body(c, GYRO_KEYS), **_optional_body(c, BANK_KEYS),
-            **_optional_body(c, PULL_KEYS), **_optional_body(c, FIT_KEYS)}
+            **_optional_body(c, PULL_KEYS), **_optional_body(c, FIT_KEYS), **_optional_body(c, READOUT_KEYS)}
 
 
 #: The keys added for gyros (issue 13) and their defaults.
@@ -288,7 +303,10 @@ BANK_KEYS: tuple[str, ...] = ("hypotheses", "spawn_every", "spawn_starts", "spaw
 #: The pull to the middle of the limits (issue 11), written only when some joint has one.
 PULL_KEYS: tuple[str, ...] = ("pull",)
 #: The units' fits while running (issue 11), written only when one differs from its default.
-FIT_KEYS: tuple[str, ...] = ("fit_offsets", "fit_axes", "offset_prior", "axis_prior", "axis_dynamics")
+FIT_KEYS: tuple[str, ...] = ("fit_offsets", "fit_axes", "offset_prior", "axis_prior", "axis_dynamics",
+                             "offset_dynamics")
+#: The hand's read-out (issue 11), written only when it is on.
+READOUT_KEYS: tuple[str, ...] = ("hand_readout",)
 
 
 def _optional_body(c: KalmanConfig, keys: tuple[str, ...]) -> dict[str, Any]:
@@ -321,6 +339,8 @@ KALMAN_PULL_GENES: tuple[tuple[str, float, float], ...] = tuple((f"pull_a{j}", 0
 KALMAN_FIT_GENES: tuple[tuple[str, float, float], ...] = (
     ("offset_prior", 0.05, 20.0), ("axis_prior", 0.05, 20.0), ("axis_dynamics", 0.1, 20.0))
 FIT_GENE_NAMES: tuple[str, ...] = tuple(n for n, _, _ in KALMAN_FIT_GENES)
+#: The read-out gene (issue 11), in a space only when asked for (:class:`KalmanSpace` ``readout``).
+KALMAN_READOUT_GENES: tuple[tuple[str, float, float], ...] = (("hand_readout", 0.05, 5.0),)
 #: The gyro form's genes: the deviations but ``init_angle`` (the calibration start has
 #: ``calibration_angle`` instead), then the gyro genes.
 KALMAN_GENES_WITH_GYRO: tuple[tuple[str, float, float], ...] = (

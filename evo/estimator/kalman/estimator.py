@@ -28,7 +28,7 @@ from evo.arm.sensor import dequantise
 from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
 from evo.estimator.estimator import Estimator
 from evo.estimator.family import gyro_rows, require_gyro, stream_frame
-from evo.estimator.kalman import selfcal
+from evo.estimator.kalman import readout, selfcal
 from evo.estimator.kalman.bank import SPAWN_SEED, far_twins, twins
 from evo.estimator.kalman.config import KalmanConfig
 from evo.estimator.kalman.filter import M_N, M_REPAIRS, SAT_DROP, SAT_KEEP, SAT_ONESIDED, run_filter
@@ -75,6 +75,7 @@ class KalmanEstimator:
         # its own stream, for `candidates`: 2π/1024 is fine enough, the update refines it
         self._candidates = Estimator(static_config(CANDIDATE_HALVINGS), self.geometry)
         self._pose = np.clip(np.array(CALIBRATION_POSE, float), self._lower, self._upper)
+        self._held_end = readout.held_end(self.geometry)
         #: Called after each frame of a bank with the angles of every filter it holds (H, 7)
         #: and the leader's row: a measurement hook (bench/kalman_eval.py --bank-oracle).
         self.on_bank_frame: Callable[[np.ndarray, int], None] | None = None
@@ -190,6 +191,9 @@ class KalmanEstimator:
             self._run_bank(t, readings, g, has, cand, out[k0:])
         else:
             self._run_one(self._x, self._p, self._mem, t, readings, g, has, cand, out[k0:], np.empty(0))
+        if c.hand_readout > 0 and len(t):
+            filtered = out[k0:].copy()
+            readout.hand_readout(filtered, self._lower, self._upper, self._held_end, c.hand_readout, out[k0:])
         return out
 
     def _run_one(self, x, p, mem, t, readings, g, has, cand, out, nis) -> None:
@@ -236,7 +240,8 @@ class KalmanEstimator:
                 self._fit_t = float(t[k])
                 selfcal.dynamic_part(self._bank[best][0], self._nd, self._arm, mirror, dyn)
                 selfcal.observe(readings[k], dt, dyn, c.fit_offsets, c.fit_axes, offset_lam, axis_lam,
-                                c.axis_dynamics, SAT_LOW, SAT_HIGH, f["a"], f["r"], f["b"], f["s"], f["p"], f["q"])
+                                c.axis_dynamics, c.offset_dynamics, SAT_LOW, SAT_HIGH,
+                                f["a"], f["r"], f["b"], f["s"], f["p"], f["q"])
             if c.hypotheses > 1 and self._bank_frames % c.spawn_every == 0:
                 self._spawn(best)
 

@@ -161,10 +161,11 @@ def solve_axes(s, lam, p):
 
 
 @_jit
-def observe(raw, dt, dyn, fit_offsets, fit_axes, offset_lam, axis_lam, axis_dynamics, sat_lo, sat_hi,
-            a, r, b, s, p, q):
+def observe(raw, dt, dyn, fit_offsets, fit_axes, offset_lam, axis_lam, axis_dynamics, offset_dynamics,
+            sat_lo, sat_hi, a, r, b, s, p, q):
     """One frame into the fits: raw readings (3, 3), its interval dt, the leader's dynamic part
-    dyn (3, 3) in the frames of the corrected readings; updates the sums a (3, 3, 3), r (3, 3),
+    dyn (3, 3) in the frames of the corrected readings (with ``offset_dynamics`` > 0 a unit's
+    frame counts ``1 / (1 + |d|²/offset_dynamics²)`` in its offsets' fit); updates the sums a (3, 3, 3), r (3, 3),
     s (6, 6) and the estimates b (3, 3), p (4,), q (3, 3, 3) in place."""
     if not dt > 0.0:
         return
@@ -179,16 +180,19 @@ def observe(raw, dt, dyn, fit_offsets, fit_axes, offset_lam, axis_lam, axis_dyna
             if not unit_ok(raw, u, sat_lo, sat_hi):
                 continue
             yy = 0.0
+            d2 = 0.0
             for i in range(3):
                 acc = 0.0
                 for c in range(3):
                     acc += q[u, c, i] * dyn[u, c]  # qᵀ: the dynamic part in the raw frame
                 y[i] = raw[u, i] - acc
                 yy += y[i] * y[i]
+                d2 += dyn[u, i] * dyn[u, i]
+            w = dt if offset_dynamics <= 0.0 else dt / (1.0 + d2 / (offset_dynamics * offset_dynamics))
             for i in range(3):
-                r[u, i] += dt * 2.0 * y[i] * (yy - G * G)
+                r[u, i] += w * 2.0 * y[i] * (yy - G * G)
                 for c in range(3):
-                    a[u, i, c] += dt * 4.0 * y[i] * y[c]
+                    a[u, i, c] += w * 4.0 * y[i] * y[c]
             for i in range(3):
                 for c in range(3):
                     m[i, c] = a[u, i, c] + (offset_lam if i == c else 0.0)

@@ -27,6 +27,11 @@ fits the units' offsets and elbow axes while it runs, and the fits' priors are g
 (:data:`~evo.estimator.kalman.config.KALMAN_FIT_GENES`, seeded at the config's defaults;
 docs/model.md "Fitting the units while running").
 
+With the hand's read-out (``KalmanSpace(readout=True)``, a space file's ``readout = true``):
+the wrist's angles are read out along the hand's free turn (:mod:`evo.estimator.kalman.readout`),
+and its deviation ``hand_readout`` is a gene
+(:data:`~evo.estimator.kalman.config.KALMAN_READOUT_GENES`, seeded at :data:`READOUT`).
+
 A space file::
 
     family = "kalman"
@@ -34,6 +39,7 @@ A space file::
     bank = true         # optional (default false): the hypothesis bank
     pull = true         # optional (default false): the wrist's pull genes
     fit = true          # optional (default false): the units' fits and their genes
+    readout = true      # optional (default false): the hand's read-out and its gene
     [ranges]            # optional: [low, high] per gene name, replacing the default range
     process_a1 = [1.0, 3000.0]
 """
@@ -47,8 +53,8 @@ import numpy as np
 
 from evo.errors import ConfigError
 from evo.estimator.kalman.config import (FAMILY, KALMAN_GENES, KALMAN_GENES_WITH_GYRO, KALMAN_GYRO_GENES,
-                                         KALMAN_FIT_GENES, KALMAN_PULL_GENES, SENSORS, KalmanConfig,
-                                         gyro_config)
+                                         KALMAN_FIT_GENES, KALMAN_PULL_GENES, KALMAN_READOUT_GENES, SENSORS,
+                                         KalmanConfig, gyro_config)
 from evo.schema import Interval, IsBool, NumberOrRange
 from evo.search.genes import Gene, GeneSpace
 
@@ -58,6 +64,9 @@ BANK: dict[str, Any] = {"hypotheses": 4, "spawn_every": 20}
 #: The pull a ``pull = true`` space starts from (rad⁻²·s⁻¹ per joint; the wrist only):
 #: chosen on training data (docs/model.md "The pull to the middle of the limits").
 PULL: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 4.0)
+#: The read-out deviation a ``readout = true`` space starts from (rad): chosen on training data
+#: (docs/model.md "Reading out the hand's turn").
+READOUT: float = 0.6
 
 
 def _value(config: KalmanConfig, name: str) -> float:
@@ -87,6 +96,9 @@ class KalmanSpace:
         fit: every filter fits the units (``fit_offsets``, ``fit_axes``), and the fits'
             priors are genes (:data:`~evo.estimator.kalman.config.KALMAN_FIT_GENES`, appended
             to ``ranges`` unless it has them), seeded at the config's defaults.
+        readout: the hand's read-out is on, and its deviation is a gene
+            (:data:`~evo.estimator.kalman.config.KALMAN_READOUT_GENES`, appended to ``ranges``
+            unless it has them), seeded at :data:`READOUT`.
     """
 
     ranges: tuple[tuple[str, float, float], ...] = KALMAN_GENES
@@ -94,6 +106,7 @@ class KalmanSpace:
     bank: bool = False
     pull: bool = False
     fit: bool = False
+    readout: bool = False
     genes: GeneSpace = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -112,6 +125,11 @@ class KalmanSpace:
             object.__setattr__(self, "ranges", (*self.ranges, *KALMAN_FIT_GENES))
         if not self.fit and any(n in fit_names for n, _, _ in self.ranges):
             raise ConfigError("fit genes belong to a kalman space with fit = true")
+        readout_names = {n for n, _, _ in KALMAN_READOUT_GENES}
+        if self.readout and not any(n in readout_names for n, _, _ in self.ranges):
+            object.__setattr__(self, "ranges", (*self.ranges, *KALMAN_READOUT_GENES))
+        if not self.readout and any(n in readout_names for n, _, _ in self.ranges):
+            raise ConfigError("the read-out gene belongs to a kalman space with readout = true")
         object.__setattr__(self, "genes", GeneSpace(tuple(Gene(n, "log", lo, hi) for n, lo, hi in self.ranges)))
 
     @property
@@ -120,7 +138,8 @@ class KalmanSpace:
         base = gyro_config() if self.gyro else KalmanConfig()
         base = replace(base, **BANK) if self.bank else base
         base = replace(base, pull=PULL) if self.pull else base
-        return replace(base, fit_offsets=True, fit_axes=True) if self.fit else base
+        base = replace(base, fit_offsets=True, fit_axes=True) if self.fit else base
+        return replace(base, hand_readout=READOUT) if self.readout else base
 
     def decode(self, genome: Sequence[float]) -> KalmanConfig:
         g = self.genes.check_genome(genome)
@@ -136,6 +155,7 @@ class KalmanSpace:
             form += " with the hypothesis bank" if self.bank else ""
             form += " with the wrist's pull (none on a1..a4)" if self.pull else ""
             form += " with the units' fits" if self.fit else ""
+            form += " with the hand's read-out" if self.readout else ""
             raise ConfigError(f"this kalman space fixes the filter's structure at the {form}; "
                               "the config differs outside the deviations")
         out = []
@@ -167,6 +187,8 @@ class KalmanSpace:
             out["pull"] = True
         if self.fit:
             out["fit"] = True
+        if self.readout:
+            out["readout"] = True
         out["ranges"] = {n: [float(lo), float(hi)] for n, lo, hi in self.ranges}
         return out
 
@@ -174,13 +196,13 @@ class KalmanSpace:
     def from_dict(data: Any, source: str = "<space>") -> "KalmanSpace":
         if not isinstance(data, dict) or data.get("family") != FAMILY:
             raise ConfigError(f"{source}: family: not a kalman space")
-        unknown = set(data) - {"family", "gyro", "bank", "pull", "fit", "ranges"}
+        unknown = set(data) - {"family", "gyro", "bank", "pull", "fit", "readout", "ranges"}
         if unknown:
             raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r} "
-                              "(known: family, gyro, bank, pull, fit, ranges)")
+                              "(known: family, gyro, bank, pull, fit, readout, ranges)")
         gyro, bank, pull = data.get("gyro", False), data.get("bank", False), data.get("pull", False)
-        fit = data.get("fit", False)
-        for key, value in (("gyro", gyro), ("bank", bank), ("pull", pull), ("fit", fit)):
+        fit, readout = data.get("fit", False), data.get("readout", False)
+        for key, value in (("gyro", gyro), ("bank", bank), ("pull", pull), ("fit", fit), ("readout", readout)):
             msg = IsBool.error(value)
             if msg:
                 raise ConfigError(f"{source}: {key} {msg}")
@@ -189,7 +211,8 @@ class KalmanSpace:
             raise ConfigError(f"{source}: [ranges] must be a table")
         known = {n: (lo, hi) for n, lo, hi in (*(KALMAN_GENES_WITH_GYRO if gyro else KALMAN_GENES),
                                                *(KALMAN_PULL_GENES if pull else ()),
-                                               *(KALMAN_FIT_GENES if fit else ()))}
+                                               *(KALMAN_FIT_GENES if fit else ()),
+                                               *(KALMAN_READOUT_GENES if readout else ()))}
         for k, v in given.items():
             if k not in known:
                 raise ConfigError(f"{source}: [ranges] unknown gene {k!r} (known: {', '.join(known)})")
@@ -197,7 +220,7 @@ class KalmanSpace:
             if msg:
                 raise ConfigError(f"{source}: [ranges] {k} {msg}")
         return KalmanSpace(tuple((n, *(float(x) for x in given.get(n, known[n]))) for n in known), gyro=gyro,
-                           bank=bank, pull=pull, fit=fit)
+                           bank=bank, pull=pull, fit=fit, readout=readout)
 
 
 def default_space(gyro: bool = False) -> KalmanSpace:
