@@ -37,12 +37,13 @@ def static_readings(geometry, n: int, seed: int) -> np.ndarray:
 
 
 def observe_all(frames: np.ndarray, offsets: bool, axes: bool, offset_prior: float = 0.7,
-                axis_prior: float = 0.9, dyn: np.ndarray | None = None) -> dict[str, np.ndarray]:
+                axis_prior: float = 0.9, dyn: np.ndarray | None = None, dt: float = 0.03,
+                offset_dynamics: float = 0.0) -> dict[str, np.ndarray]:
     f = selfcal.new_state()
     d = np.zeros((3, 3)) if dyn is None else dyn
     for raw in frames:
-        selfcal.observe(raw, 0.03, d, offsets, axes, offset_prior * selfcal.OFFSET_INFORMATION,
-                        axis_prior * selfcal.AXIS_INFORMATION, 2.0, 0.0, SAT_LOW, SAT_HIGH,
+        selfcal.observe(raw, dt, d, offsets, axes, offset_prior * selfcal.OFFSET_INFORMATION,
+                        axis_prior * selfcal.AXIS_INFORMATION, 2.0, offset_dynamics, SAT_LOW, SAT_HIGH,
                         f["a"], f["r"], f["b"], f["s"], f["p"], f["q"])
     return f
 
@@ -102,6 +103,15 @@ def test_the_hinge_fit_finds_where_the_tilted_units_see_the_elbow_axis():
         assert np.degrees(np.arccos(want[2])) > 2.0  # and the tilt was there to find
     assert np.array_equal(f["q"][2], np.eye(3))  # the hand has no hinge
     assert np.array_equal(f["b"], np.zeros((3, 3)))  # offsets not fitted
+
+
+def test_offset_dynamics_weighs_a_frame_by_its_units_dynamic_part():
+    frames = static_readings(DEFAULT_GEOMETRY, 50, 8)
+    dyn = 0.8 * np.eye(3)  # every unit's dynamic part 0.8 m/s² long
+    weighted = observe_all(frames, True, False, dyn=dyn, offset_dynamics=0.4)
+    scaled = observe_all(frames, True, False, dyn=dyn, dt=0.03 / (1.0 + (0.8 / 0.4) ** 2))
+    assert np.allclose(weighted["a"], scaled["a"], rtol=1e-12) and np.allclose(weighted["r"], scaled["r"], rtol=1e-12)
+    assert not np.allclose(weighted["a"], observe_all(frames, True, False, dyn=dyn)["a"])
 
 
 def test_a_diverged_state_is_not_observed_and_the_fits_stay_bounded():
@@ -183,7 +193,8 @@ def test_fit_keys_are_written_only_when_used_and_validated(tmp_path):
     path.write_text(dumps_kalman_config(FITS))
     assert load_kalman_config(path) == FITS
     assert all(key in path.read_text() for key in FIT_KEYS)
-    for key, value in (("offset_prior", "0.0"), ("axis_dynamics", "-1.0"), ("fit_axes", '"yes"')):
+    for key, value in (("offset_prior", "0.0"), ("axis_dynamics", "-1.0"), ("fit_axes", '"yes"'),
+                       ("offset_dynamics", "-0.5")):
         text = dumps_kalman_config(FITS)
         line = next(line for line in text.splitlines() if line.startswith(f"{key} ="))
         path.write_text(text.replace(line, f"{key} = {value}"))
