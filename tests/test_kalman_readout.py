@@ -46,7 +46,8 @@ def turned(angles: np.ndarray, phi: np.ndarray) -> np.ndarray:
     hand's reading at rest stays, so this is the filter's error along the free direction."""
     from evo.arm import rotations as rot
     a = angles
-    r12 = rot.matrix("y", a[:, 0]) @ rot.matrix("x", a[:, 1]) @ rot.matrix("y", a[:, 2] - a[:, 0]) @ rot.matrix("z", a[:, 3])
+    r12 = (rot.matrix("y", a[:, 0]) @ rot.matrix("x", a[:, 1]) @ rot.matrix("y", a[:, 2] - a[:, 0])
+           @ rot.matrix("z", a[:, 3]))
     j3 = rot.matrix("y", a[:, 4]) @ rot.matrix("z", a[:, 5]) @ rot.matrix("x", a[:, 6])
     u = r12[:, 2, :]
     c, s = np.cos(phi)[:, None, None], np.sin(phi)[:, None, None]

@@ -16,7 +16,8 @@ of deviation ``hand_readout`` (rad) about its φ. It takes the posterior mean of
 object's end (relative to the wrist) and reads out the candidate φ whose end is nearest to
 it. It changes only what is read out, never the filter's state, and it is per frame, so it
 is causal and a stream fed in pieces gives the bits of one batch. Measured on training
-(docs/model.md): the gain is in slow motion, where φ is least observed.
+(docs/model.md): it gains most on slow and medium motion and on readings without unit
+errors, little on fast motion.
 """
 
 from __future__ import annotations

@@ -14,7 +14,8 @@ a bias of about |b|²/2g, 0.02 m/s² at the held-out offsets, against errors nea
 dynamic part the filter gets wrong), by least squares over every past frame, each weighted by its interval,
 with a prior b = 0 that weighs as much as ``offset_prior`` seconds of readings from every
 direction (without it the first frames' few orientations give wild offsets, which the filter
-then follows: measured).
+then follows: measured). With ``offset_dynamics`` a unit's frame also counts less the larger
+its dynamic part, the part the leader gets wrong (docs/model.md "Reading out the hand's turn").
 
 **Axes: the hinge fit.** The elbow is a hinge about the z axis of both the upper arm's and
 the forearm's frame, so in every static frame the two units' gravity directions have the
@@ -165,8 +166,8 @@ def observe(raw, dt, dyn, fit_offsets, fit_axes, offset_lam, axis_lam, axis_dyna
             sat_lo, sat_hi, a, r, b, s, p, q):
     """One frame into the fits: raw readings (3, 3), its interval dt, the leader's dynamic part
     dyn (3, 3) in the frames of the corrected readings (with ``offset_dynamics`` > 0 a unit's
-    frame counts ``1 / (1 + |d|²/offset_dynamics²)`` in its offsets' fit); updates the sums a (3, 3, 3), r (3, 3),
-    s (6, 6) and the estimates b (3, 3), p (4,), q (3, 3, 3) in place."""
+    frame counts ``1 / (1 + |d|²/offset_dynamics²)`` in its offsets' fit); updates the sums
+    a (3, 3, 3), r (3, 3), s (6, 6) and the estimates b (3, 3), p (4,), q (3, 3, 3) in place."""
     if not dt > 0.0:
         return
     for u in range(3):
