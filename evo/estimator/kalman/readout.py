@@ -9,13 +9,13 @@ to φ. The filter picks a φ (its pull to the middle of the limits is a prior on
 held object turns the smallest error of that choice into the largest end-point error.
 
 The read-out replaces the filter's φ = 0 by the choice of least expected error under a
-posterior over φ: the prior the simulated motions have (every angle uniform within its
-limits: along φ that is a density ``1/|cos a6|``, the Y-Z-X Euler angles' volume factor of
-the rotation group, and zero outside the limits) times the filter's own belief, a Gaussian
-of deviation ``hand_readout`` (rad) about its φ. It takes the posterior mean of the held
-object's end (relative to the wrist) and reads out the candidate φ whose end is nearest to
-it. It changes only what is read out, never the filter's state, and it is per frame, so it
-is causal and a stream fed in pieces gives the bits of one batch. Measured on training
+posterior over φ: a prior of every angle uniform within its limits (the simulator draws
+its motions' targets so; along φ that is a density ``1/|cos a6|``, the Y-Z-X Euler angles'
+volume factor of the rotation group, and zero outside the limits) times the filter's own
+belief, a Gaussian of deviation ``hand_readout`` (rad) about its φ. It takes the posterior
+mean of the held object's end (relative to the wrist) and reads out the candidate φ whose
+end is nearest to it. It changes only what is read out, never the filter's state, and it is
+per frame, so it is causal and a stream fed in pieces gives the bits of one batch. Measured on training
 (docs/model.md): it gains most on slow and medium motion and on readings without unit
 errors, little on fast motion.
 """
