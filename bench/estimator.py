@@ -44,6 +44,15 @@ def best_rate(fn, frames: int, repeats: int) -> float:
     return frames / best
 
 
+def kalman_rates(on: KalmanConfig, off: KalmanConfig, geometry, t, obs, repeats: int) -> tuple[float, float]:
+    """Frames/s of a kalman config and of the same config without one of its parts, on one
+    stream (the first is run on three twin-search intervals first: that compiles the search too)."""
+    k_on, k_off = KalmanEstimator(on, geometry), KalmanEstimator(off, geometry)
+    k_on.run(t[:3 * on.spawn_every], obs[:3 * on.spawn_every])
+    return (best_rate(lambda: k_on.run(t, obs), len(t), repeats),
+            best_rate(lambda: k_off.run(t, obs), len(t), repeats))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0, help="scenario seconds for the kernel (default 60)")
@@ -95,25 +104,16 @@ def main() -> None:
 
     # the hypothesis bank against its own single filter
     bcfg = load_kalman_config(args.kalman_bank) if args.kalman_bank else replace(kcfg, **BANK)
-    kb, ks = KalmanEstimator(bcfg, sc.geometry), KalmanEstimator(replace(bcfg, hypotheses=1), sc.geometry)
-    kb.run(t[:3 * bcfg.spawn_every], obs[:3 * bcfg.spawn_every])  # compiles the twin search too
-    kb_rate = best_rate(lambda: kb.run(t, obs), len(t), args.repeats)
-    ks_rate = best_rate(lambda: ks.run(t, obs), len(t), args.repeats)
+    kb_rate, ks_rate = kalman_rates(bcfg, replace(bcfg, hypotheses=1), sc.geometry, t, obs, args.repeats)
 
     # the units' fits against the same config without them
     fcfg = load_kalman_config(args.kalman_fit) if args.kalman_fit else replace(bcfg, fit_offsets=True, fit_axes=True)
-    kfit = KalmanEstimator(fcfg, sc.geometry)
-    knofit = KalmanEstimator(replace(fcfg, fit_offsets=False, fit_axes=False), sc.geometry)
-    kfit.run(t[:3 * fcfg.spawn_every], obs[:3 * fcfg.spawn_every])
-    kfit_rate = best_rate(lambda: kfit.run(t, obs), len(t), args.repeats)
-    knofit_rate = best_rate(lambda: knofit.run(t, obs), len(t), args.repeats)
+    kfit_rate, knofit_rate = kalman_rates(fcfg, replace(fcfg, fit_offsets=False, fit_axes=False), sc.geometry,
+                                          t, obs, args.repeats)
 
     # the hand's read-out against the same config without it
     rcfg = load_kalman_config(args.kalman_readout) if args.kalman_readout else replace(fcfg, hand_readout=0.6)
-    kro, knoro = KalmanEstimator(rcfg, sc.geometry), KalmanEstimator(replace(rcfg, hand_readout=0.0), sc.geometry)
-    kro.run(t[:3 * rcfg.spawn_every], obs[:3 * rcfg.spawn_every])
-    kro_rate = best_rate(lambda: kro.run(t, obs), len(t), args.repeats)
-    knoro_rate = best_rate(lambda: knoro.run(t, obs), len(t), args.repeats)
+    kro_rate, knoro_rate = kalman_rates(rcfg, replace(rcfg, hand_readout=0.0), sc.geometry, t, obs, args.repeats)
 
     # the same filter with and without the gyro measurement, on one stream with gyros
     gcfg = load_kalman_config(args.kalman_gyro) if args.kalman_gyro else gyro_config(kcfg)

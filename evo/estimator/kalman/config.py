@@ -45,8 +45,8 @@ TOML form (a top-level ``family = "kalman"`` names the family; ``[provenance]`` 
 
 Every key from ``gyro`` on is optional, and its default is the filter without gyros (or
 without a bank, a pull, fits or the hand's read-out), so every kalman config file written
-before them loads and means what it meant. Every deviation must be a positive number, every pull a number
-≥ 0; errors name the file and the key.
+before them loads and means what it meant. Every deviation must be a positive number, every
+pull a number ≥ 0; errors name the file and the key.
 """
 
 from __future__ import annotations

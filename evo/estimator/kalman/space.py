@@ -67,6 +67,13 @@ PULL: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 4.0)
 #: The read-out deviation a ``readout = true`` space starts from (rad): chosen on training data
 #: (docs/model.md "Reading out the hand's turn").
 READOUT: float = 0.6
+#: The optional gene groups: the space's flag, its genes (appended to ``ranges`` when the flag
+#: is on and ``ranges`` has none of them), and the error when ``ranges`` has them and it is off.
+_OPTIONAL_GENES: tuple[tuple[str, tuple[tuple[str, float, float], ...], str], ...] = (
+    ("pull", KALMAN_PULL_GENES, "pull genes belong to a kalman space with pull = true"),
+    ("fit", KALMAN_FIT_GENES, "fit genes belong to a kalman space with fit = true"),
+    ("readout", KALMAN_READOUT_GENES, "the read-out gene belongs to a kalman space with readout = true"),
+)
 
 
 def _value(config: KalmanConfig, name: str) -> float:
@@ -111,25 +118,17 @@ class KalmanSpace:
 
     def __post_init__(self) -> None:
         gyro_names = {n for n, _, _ in KALMAN_GYRO_GENES}
-        pull_names = {n for n, _, _ in KALMAN_PULL_GENES}
         if self.gyro and tuple(self.ranges) == KALMAN_GENES:
             object.__setattr__(self, "ranges", KALMAN_GENES_WITH_GYRO)
         if not self.gyro and any(n in gyro_names for n, _, _ in self.ranges):
             raise ConfigError("gyro genes belong to a kalman space with gyro = true")
-        if self.pull and not any(n in pull_names for n, _, _ in self.ranges):
-            object.__setattr__(self, "ranges", (*self.ranges, *KALMAN_PULL_GENES))
-        if not self.pull and any(n in pull_names for n, _, _ in self.ranges):
-            raise ConfigError("pull genes belong to a kalman space with pull = true")
-        fit_names = {n for n, _, _ in KALMAN_FIT_GENES}
-        if self.fit and not any(n in fit_names for n, _, _ in self.ranges):
-            object.__setattr__(self, "ranges", (*self.ranges, *KALMAN_FIT_GENES))
-        if not self.fit and any(n in fit_names for n, _, _ in self.ranges):
-            raise ConfigError("fit genes belong to a kalman space with fit = true")
-        readout_names = {n for n, _, _ in KALMAN_READOUT_GENES}
-        if self.readout and not any(n in readout_names for n, _, _ in self.ranges):
-            object.__setattr__(self, "ranges", (*self.ranges, *KALMAN_READOUT_GENES))
-        if not self.readout and any(n in readout_names for n, _, _ in self.ranges):
-            raise ConfigError("the read-out gene belongs to a kalman space with readout = true")
+        for key, group, error in _OPTIONAL_GENES:
+            names = {n for n, _, _ in group}
+            held = any(n in names for n, _, _ in self.ranges)
+            if getattr(self, key) and not held:
+                object.__setattr__(self, "ranges", (*self.ranges, *group))
+            if not getattr(self, key) and held:
+                raise ConfigError(error)
         object.__setattr__(self, "genes", GeneSpace(tuple(Gene(n, "log", lo, hi) for n, lo, hi in self.ranges)))
 
     @property
@@ -209,10 +208,10 @@ class KalmanSpace:
         given = data.get("ranges", {})
         if not isinstance(given, dict):
             raise ConfigError(f"{source}: [ranges] must be a table")
+        flags = {"pull": pull, "fit": fit, "readout": readout}
         known = {n: (lo, hi) for n, lo, hi in (*(KALMAN_GENES_WITH_GYRO if gyro else KALMAN_GENES),
-                                               *(KALMAN_PULL_GENES if pull else ()),
-                                               *(KALMAN_FIT_GENES if fit else ()),
-                                               *(KALMAN_READOUT_GENES if readout else ()))}
+                                               *(g for key, group, _ in _OPTIONAL_GENES if flags[key]
+                                                 for g in group))}
         for k, v in given.items():
             if k not in known:
                 raise ConfigError(f"{source}: [ranges] unknown gene {k!r} (known: {', '.join(known)})")
