@@ -275,7 +275,7 @@ class KalmanConfig:
             elif name.startswith("gyro_") and name[len("gyro_"):] in SENSORS:
                 gyro[SENSORS.index(name[len("gyro_"):])] = value
             elif name in ("init_angle", "init_rate", "init_accel", "bias_init", "bias_walk", "gyro_bias_init",
-                          "gyro_bias_walk", "calibration_angle", *FIT_GENE_NAMES, "hand_readout"):
+                          "gyro_bias_walk", "calibration_angle", *FIT_GENE_NAMES, *READOUT_GENE_NAMES):
                 scalars[name] = value
             else:
                 raise ConfigError(f"unknown kalman gene {name!r}")
@@ -341,6 +341,7 @@ KALMAN_FIT_GENES: tuple[tuple[str, float, float], ...] = (
 FIT_GENE_NAMES: tuple[str, ...] = tuple(n for n, _, _ in KALMAN_FIT_GENES)
 #: The read-out gene (issue 11), in a space only when asked for (:class:`KalmanSpace` ``readout``).
 KALMAN_READOUT_GENES: tuple[tuple[str, float, float], ...] = (("hand_readout", 0.05, 5.0),)
+READOUT_GENE_NAMES: tuple[str, ...] = tuple(n for n, _, _ in KALMAN_READOUT_GENES)
 #: The gyro form's genes: the deviations but ``init_angle`` (the calibration start has
 #: ``calibration_angle`` instead), then the gyro genes.
 KALMAN_GENES_WITH_GYRO: tuple[tuple[str, float, float], ...] = (
