@@ -95,3 +95,18 @@ def test_a_niche_run_shows_its_niches():
     view = read_run(ROOT / "runs" / "niche-fast")
     assert len(view.niches) == 2 and all(len(c) for _, c in view.niches)
     assert view.niches[0][0].startswith("niche 1 (")
+
+
+def test_exporting_a_running_run_warns_naming_the_generation_and_records_it(run, tmp_path, capsys):
+    copy = tmp_path / "w"
+    shutil.copytree(run, copy)
+    before = _digest(copy)
+    with RunFolder(copy).lock():
+        assert main(["export", str(copy), "-o", str(tmp_path / "live.toml")]) == 0
+    err = capsys.readouterr().err
+    assert "still running (generation 3 written so far)" in err and str(copy) in err
+    assert 'while_running = "generation 3"' in (tmp_path / "live.toml").read_text()
+    assert main(["export", str(copy), "-o", str(tmp_path / "done.toml")]) == 0  # not running: no warning
+    assert "still running" not in capsys.readouterr().err
+    assert "while_running" not in (tmp_path / "done.toml").read_text()
+    assert _digest(copy) == before

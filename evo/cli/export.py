@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import subprocess
+import sys
 import tomllib
 from dataclasses import replace
 from pathlib import Path
@@ -73,10 +74,25 @@ def exported_config(folder: Path, rank: int = 1) -> Any:
     return replace(config, provenance=tuple(provenance.items()))
 
 
+def generations_written(rf: RunFolder) -> int:
+    """The last whole generation in the run's history.csv (0 before the first)."""
+    rows = rf.read_csv("history.csv")
+    if not rows or "generation" not in rows[0]:
+        return 0
+    col = rows[0].index("generation")
+    return max((int(r[col]) for r in rows[1:] if len(r) > col and r[col].isdigit()), default=0)
+
+
 def run(args: argparse.Namespace) -> int:
     # never a file of the run read (settings.toml, best.toml, ...); runs/NAME/best_export.toml is fine
     out = output_file(args.output, (".toml",), folders=(run_folder(args.run_folder),), force=args.force)
     config = exported_config(Path(args.run_folder), args.rank)
+    rf = RunFolder(args.run_folder)
+    if rf.is_locked():  # the hall of fame still grows: what is exported is the best so far, and says so
+        written = generations_written(rf)
+        print(f"evo export: warning: {rf.path} is still running (generation {written} written so far); "
+              f"exporting its best so far", file=sys.stderr)
+        config = replace(config, provenance=config.provenance + (("while_running", f"generation {written}"),))
     prov = dict(config.provenance)
     text = dumps_config(config, header=f"Evolved configuration: run '{prov['run']}', rank {prov['rank']}, "
                                        f"{prov['objective']} {float(prov['score']):.6f} on {prov['regimes']}.\n"

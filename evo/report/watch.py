@@ -11,10 +11,8 @@ apart from the candidates scored on every scenario, never mixed into one "popula
 
 from __future__ import annotations
 
-import fcntl
 import io
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -134,17 +132,7 @@ def read_run(folder: Path | str) -> RunView:
 
 def is_running(folder: Path | str) -> bool:
     """Whether an evo process holds the run's lock (read-only: the lock file is not made)."""
-    path = Path(folder) / ".lock"
-    if not path.is_file() or path.is_symlink():
-        return False
-    fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return True
-    finally:
-        os.close(fd)  # closing releases a shared lock we took
-    return False
+    return RunFolder(folder).is_locked()
 
 
 def _checkpoint(rf: RunFolder) -> dict:

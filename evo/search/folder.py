@@ -282,6 +282,23 @@ class RunFolder:
 
     # lock -------------------------------------------------------------------------------
 
+    def is_locked(self) -> bool:
+        """Whether an evo process holds the run's lock now (read-only: no lock file is made)."""
+        path = self.file(".lock")
+        if not path.is_file() or path.is_symlink():
+            return False
+        try:
+            fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
+        except OSError:
+            return False  # unreadable: no process of ours made it
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        finally:
+            os.close(fd)  # closing releases the shared lock taken
+        return False
+
     @contextlib.contextmanager
     def lock(self) -> Iterator[None]:
         """Hold the run's exclusive lock (released by the kernel even on SIGKILL)."""
