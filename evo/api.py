@@ -151,7 +151,8 @@ def evolve(name: str, runs_dir: str | Path = "runs", callback: Callable[[int], N
         progress: show the progress bar.
         **settings: fields of :class:`~evo.search.settings.RunSettings`: ``estimator``,
             ``regime``, ``generations``, ``seed``, ``scenarios_count``, ``scenario_duration``,
-            ``n_jobs``, ``strategy``; ``population`` (and any other strategy parameter) as a
+            ``n_jobs``, ``strategy``, ``space`` (a search space, or a space file's path, as
+            ``evo evolve --space`` takes); ``population`` (and any other strategy parameter) as a
             keyword too.
 
     Returns:
@@ -160,6 +161,10 @@ def evolve(name: str, runs_dir: str | Path = "runs", callback: Callable[[int], N
     from evo.search.run import create_run, run_search
     from evo.search.settings import RunSettings, get_strategy
 
+    if isinstance(settings.get("space"), (str, Path)):  # a space file, as evo evolve --space takes
+        from evo.estimator.registry import DEFAULT_FAMILY, load_space
+
+        settings["space"] = load_space(str(settings["space"]), settings.get("estimator", DEFAULT_FAMILY))
     declared = {p.name for p in get_strategy(settings.get("strategy", RunSettings.strategy)).parameters}
     params = tuple((k, settings.pop(k)) for k in list(settings) if k in declared)
     rs = RunSettings(name=name, strategy_params=params, **settings)

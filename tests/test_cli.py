@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+import numpy as np
 import pytest
 
 from evo.cli import main
@@ -71,6 +72,23 @@ def test_bad_flags_and_help():
     for cmd in ("simulate", "estimate", "evaluate"):
         h = subprocess.run([sys.executable, "-m", "evo.cli", cmd, "--help"], capture_output=True, text=True)
         assert h.returncode == 0 and "Example" in h.stdout
+
+
+def test_the_quickstarts_compile_step_compiles_the_bank_loop_its_evolution_runs():
+    """The compile step's bank (started in the calibration pose) must type run_bank exactly as
+    the evolution's candidates do, or the first generation compiles it a second time."""
+    from evo import api
+    from evo.cli.quickstart import _compile_part
+    from evo.estimator.kalman import bank
+    from evo.estimator.kalman.space import KalmanSpace
+
+    _compile_part("bank")
+    typed = list(bank.run_bank.signatures)
+    assert typed  # it ran the bank's loop, not only the calibration pose
+    space = KalmanSpace(bank=True)
+    for genome in [*space.seeds(), space.genes.from_unit(np.full(space.genes.dim, 0.9))]:  # a seed, a far corner
+        api.estimate(space.decode(genome), api.simulate("fast", duration=3.0, seed=5))
+    assert list(bank.run_bank.signatures) == typed
 
 
 def test_quickstart_evolves_exports_and_reports(tmp_path, capsys):

@@ -132,6 +132,29 @@ def plan(args: argparse.Namespace, out: Path) -> str:
             f"the estimator); longer on a busy machine. Each generation prints a line (a bar on a terminal).")
 
 
+def _compile_part(part: str) -> None:
+    """Compile one of the estimator's kernels (or load it from numba's cache) on a 3-s stream:
+    ``"bank"`` the Kalman bank's loop (started in the calibration pose, so that the climber is
+    not needed), ``"climber"`` the climber's, which the bank's start runs."""
+    from dataclasses import replace
+
+    from evo import api
+    from evo.estimator.kalman.space import KalmanSpace
+
+    config = replace(KalmanSpace(bank=True).base, start="calibration") if part == "bank" else \
+        api.load_config("climber")
+    api.estimate(config, api.simulate("slow", duration=3.0, seed=0))  # past the calibration pose
+
+
+def compile_estimators(n_jobs: int) -> None:
+    """Compile the kernels the Kalman bank's evolution runs, one per worker at the same time:
+    a first run compiles them in about half the time each worker would take compiling all of
+    them in turn (the workers are joblib's reusable loky ones, which the evolution then uses)."""
+    from joblib import Parallel, delayed
+
+    Parallel(n_jobs=max(1, min(n_jobs, 2)), backend="loky")(delayed(_compile_part)(p) for p in ("bank", "climber"))
+
+
 def _steps(args: argparse.Namespace, out: Path) -> int:
     """Make ``out`` afresh and run evolve, export and compare into it; the first failing step's exit code."""
     from evo.cli import main as evo_main
@@ -152,6 +175,11 @@ def _steps(args: argparse.Namespace, out: Path) -> int:
         ["compare", str(out / "run"), "--count", "1", "--duration", str(args.duration), "--n-jobs", str(args.n_jobs),
          "-o", str(out / "report")],
     ]
+    if args.estimator == "kalman":
+        t_step = time.perf_counter()
+        compile_estimators(args.n_jobs)
+        print(f"(compiling the estimator, or loading it from the cache: {time.perf_counter() - t_step:.0f} s)",
+              flush=True)
     for argv in steps:
         print(f"\n$ evo {' '.join(argv)}", flush=True)
         t_step = time.perf_counter()
