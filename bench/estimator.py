@@ -39,12 +39,12 @@ from pathlib import Path
 
 import numpy as np
 
-from evo.estimator import Estimator, EstimatorConfig, load_config
+from evo.estimator import Estimator, ClimberEstimatorConfig, load_config
 from evo.estimator.kalman import KalmanConfig, KalmanEstimator, load_kalman_config
 from evo.arm.geometry import CALIBRATION_POSE
 from evo.estimator.kalman.config import gyro_config
 from evo.estimator.kalman.space import BANK
-from evo.estimator.space import HANDSET_GYRO
+from evo.estimator.climber.space import HANDSET_GYRO
 from evo.fitness.scenario import GyroSpec, NoiseSpec, ScenarioSpec, simulate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench/kalman_before.py, however this is loaded
@@ -240,7 +240,7 @@ def main() -> None:
     global CLOCK
     CLOCK = time.process_time if args.clock == "cpu" else time.perf_counter
 
-    config = load_config(args.config) if args.config else EstimatorConfig()
+    config = load_config(args.config) if args.config else ClimberEstimatorConfig()
     spec = ScenarioSpec(seed=1, regime=args.regime, duration=args.duration, noise=NoiseSpec(idle_noise=0.7))
     sc = simulate(spec)
     t, obs = sc.frames.t, sc.frames.observed

@@ -3,7 +3,7 @@ docs/search.md "Search power"; SPEC §6). Over 300 lines because it holds one ad
 peer, the resumable results file and the report in one runnable script.
 
 Every optimiser sees x in [0, 1]^dim and the genome is ``space.genes.from_unit(x)`` (the
-climber's default space, :class:`~evo.estimator.space.ClimberSpace`), scored by evo's own
+climber's default space, :class:`~evo.estimator.climber.space.ClimberSpace`), scored by evo's own
 fitness (positions MAE over ``scenario_set("train", regime, count, duration)``) through one
 :class:`~evo.search.parallel.Evaluator` (``--n-jobs`` workers), a batch at a time, so every
 tool gets the same parallelism. Nobody gets the hand-set seeds. Peers (``pip install -e
@@ -54,7 +54,7 @@ from typing import Callable
 import numpy as np
 
 from evo.atomic import atomic_path, atomic_write_text
-from evo.estimator.space import ClimberSpace
+from evo.estimator.climber.space import ClimberSpace
 from evo.fitness.scenarios import scenario_set
 from evo.search.parallel import Evaluator
 from evo.search.registry import DEFAULT_STRATEGY, STRATEGIES

@@ -30,7 +30,7 @@ from evo.fitness.scenarios import scenario_set
 from evo.search.ga import GeneticAlgorithm
 from evo.search.parallel import Evaluator
 from evo.search.random_search import RandomSearch
-from evo.estimator.space import ClimberSpace as SearchSpace
+from evo.estimator.climber.space import ClimberSpace as SearchSpace
 
 
 def parse() -> argparse.Namespace:

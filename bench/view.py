@@ -29,7 +29,7 @@ matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
 
-from evo.estimator import EstimatorConfig, gravity_only  # noqa: E402
+from evo.estimator import ClimberEstimatorConfig, gravity_only  # noqa: E402
 from evo.fitness.scenario import ScenarioSpec  # noqa: E402
 from evo.view.blit import Blitter  # noqa: E402
 from evo.view.live import LiveView  # noqa: E402
@@ -83,7 +83,7 @@ def main() -> None:
     n = args.frames
 
     source = scenario_source(ScenarioSpec(seed=1, regime="medium", duration=max(20.0, n * 0.03 + 1)))
-    targets = {"initial": EstimatorConfig(), "gravity": gravity_only()}
+    targets = {"initial": ClimberEstimatorConfig(), "gravity": gravity_only()}
     targets = dict(list(targets.items())[: args.estimates])
     scene = scene_of(source, targets)
     print(f"scene: {len(scene)} frames, truth + {len(targets)} estimate(s), {size[0]}x{size[1]} px")

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from evo.estimator.space import ClimberSpace
+from evo.estimator.climber.space import ClimberSpace
 from evo.search.cma import CmaEs, apply_margin, cma_constants
 
 from bench_scripts import load_bench

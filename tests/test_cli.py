@@ -74,7 +74,7 @@ def test_bad_flags_and_help():
 
 
 def test_quickstart_evolves_exports_and_reports(tmp_path, capsys):
-    from evo.estimator import EstimatorConfig, load_config
+    from evo.estimator import ClimberEstimatorConfig, load_config
     from evo.estimator.kalman import KalmanConfig
 
     out = tmp_path / "qs"
@@ -93,7 +93,7 @@ def test_quickstart_evolves_exports_and_reports(tmp_path, capsys):
     report = (out / "report" / "report.md").read_text()
     assert "run" in report and "H1" in report and (out / "report" / "compare.csv").stat().st_size > 0
     assert main([*args, "--estimator", "climber"]) == 0  # a re-run replaces its own folder
-    assert isinstance(load_config(out / "tuned.toml"), EstimatorConfig) and not (out / "space.toml").exists()
+    assert isinstance(load_config(out / "tuned.toml"), ClimberEstimatorConfig) and not (out / "space.toml").exists()
     foreign = tmp_path / "mine"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("keep me")

@@ -1,5 +1,5 @@
 """The climber's search space and codec: exact genome round trips of the hand-set configs,
-unit coordinates, TOML files and their errors (evo/estimator/space.py, evo/search/genes.py)."""
+unit coordinates, TOML files and their errors (evo/estimator/climber/space.py, evo/search/genes.py)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from evo.errors import ConfigError
-from evo.estimator.config import ClimberConfig
-from evo.handset import HANDSET
+from evo.estimator.climber.config import ClimberConfig
+from evo.estimator.climber.handset import HANDSET
 from evo.estimator.registry import load_space, save_space
-from evo.estimator.space import DEFAULT_SPACE, ClimberSpace as SearchSpace
+from evo.estimator.climber.space import DEFAULT_SPACE, ClimberSpace as SearchSpace
 
 
 @pytest.mark.parametrize("name", sorted(HANDSET))
@@ -41,7 +41,7 @@ def test_every_point_of_the_unit_cube_decodes_to_a_valid_config():
     u = np.concatenate([rng.random((50, DEFAULT_SPACE.genes.dim)), np.zeros((1, DEFAULT_SPACE.genes.dim)),
                         np.ones((1, DEFAULT_SPACE.genes.dim))])
     for g in DEFAULT_SPACE.genes.from_unit(u):
-        c = DEFAULT_SPACE.decode(g)          # EstimatorConfig validates itself
+        c = DEFAULT_SPACE.decode(g)          # ClimberEstimatorConfig validates itself
         assert 1e-6 <= c.smooth0.weight <= 1e3 or c.smooth0.weight == 0.0
         assert 0.25 <= c.dynamic.exponent <= 4.0
 

@@ -11,11 +11,11 @@ import pytest
 from evo.arm import ArmGeometry
 from evo.errors import ConfigError
 from evo.estimator import (
-    BaselineConfig, ClimberConfig, Estimator, EstimatorConfig, TermConfig, estimate, gravity_only, load_config,
+    BaselineConfig, ClimberConfig, Estimator, ClimberEstimatorConfig, TermConfig, estimate, gravity_only, load_config,
     make_estimator, save_config, to_dict,
 )
-from evo.estimator.config import from_dict
-from evo.handset import HANDSET
+from evo.estimator.climber.config import from_dict
+from evo.estimator.climber.handset import HANDSET
 from evo.fitness.scenario import NoiseSpec, ScenarioSpec, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,11 +28,11 @@ def _t(w, p, n):
 
 CASES = {
     "thesis_initial": (HANDSET["thesis_initial"][0], "left"),
-    "centred_all_terms": (EstimatorConfig(static=_t(0.3, 2.0, 3), smooth1=TermConfig(0.05, 2.0, (1, 2, 1, 0.5, 1, 1, 1)),
+    "centred_all_terms": (ClimberEstimatorConfig(static=_t(0.3, 2.0, 3), smooth1=TermConfig(0.05, 2.0, (1, 2, 1, 0.5, 1, 1, 1)),
                                           alignment="centred"), "left"),
     "static_smooth_right_arm": (HANDSET["static_smooth"][0], "right"),
     "stateless": (HANDSET["stateless_static"][0], "left"),
-    "odd_exponents": (EstimatorConfig(static=TermConfig(0.7, 1.5, (1.0, 0.5, 2.0)), dynamic=TermConfig(0.02, 0.75, (1, 1, 3)),
+    "odd_exponents": (ClimberEstimatorConfig(static=TermConfig(0.7, 1.5, (1.0, 0.5, 2.0)), dynamic=TermConfig(0.02, 0.75, (1, 1, 3)),
                                       climber=ClimberConfig(first_step=1.0, halvings=10, passes=3)), "left"),
     "gravity_baseline": (gravity_only(), "left"),
 }
@@ -58,7 +58,7 @@ def test_kernel_gives_the_reference_angles_on_every_frame(case, scenario):
 
 def test_streaming_equals_batch(short_scenario):
     f = short_scenario.frames
-    est = Estimator(EstimatorConfig(), short_scenario.geometry)
+    est = Estimator(ClimberEstimatorConfig(), short_scenario.geometry)
     batch = est.run(f.t, f.observed)
     est.reset()
     stream = np.array([est.step(t, r) for t, r in zip(f.t, f.observed)])
@@ -78,7 +78,7 @@ def test_estimator_is_causal(short_scenario):
 
 
 def test_streaming_rejects_time_going_back():
-    est = Estimator(EstimatorConfig())
+    est = Estimator(ClimberEstimatorConfig())
     est.step(0.0, np.tile([0, 0, 9.81], (3, 1)))
     with pytest.raises(ValueError, match="increase"):
         est.step(0.0, np.tile([0, 0, 9.81], (3, 1)))
@@ -88,7 +88,7 @@ def test_free_fall_reading_gives_no_nan():
     t = np.arange(20) * 0.03
     obs = np.zeros((20, 3, 3))
     obs[::2] = [0, 0, 9.81]
-    for cfg in (HANDSET["static_smooth"][0], gravity_only(), EstimatorConfig()):
+    for cfg in (HANDSET["static_smooth"][0], gravity_only(), ClimberEstimatorConfig()):
         out = Estimator(cfg).run(t, obs)
         assert np.all(np.isfinite(out))
         ref = Estimator(cfg, backend="reference").run(t[:6], obs[:6])
@@ -167,7 +167,7 @@ def _write(tmp_path, data) -> Path:
     (lambda d: d["domain"].update(lower=[0.0] * 6), r"\[domain\] lower must have 7 values"),
 ])
 def test_bad_configs_name_the_file_and_key(tmp_path, mutate, message):
-    data = to_dict(EstimatorConfig())
+    data = to_dict(ClimberEstimatorConfig())
     mutate(data)
     path = _write(tmp_path, data)
     with pytest.raises(ConfigError, match=message) as info:

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from evo.arm import ArmGeometry
 from evo.errors import ConfigError, FramesError, ScenarioError
-from evo.estimator import EstimatorConfig
+from evo.estimator import ClimberEstimatorConfig
 from evo.fitness import Fitness, Objective, metrics_table, read_frames, scenario_set, wrap_angle, write_frames
 from evo.fitness.frames import frames_from_table
 from evo.fitness.metrics import QUANTITIES, error_sums
@@ -63,14 +63,14 @@ def test_fitness_simulates_once_and_scores(monkeypatch):
     real = scenario_mod.simulate
     monkeypatch.setattr(scenario_mod, "simulate", lambda spec: calls.append(spec) or real(spec))
     fit = Fitness(specs)
-    r1 = fit.evaluate(EstimatorConfig())
-    r2 = fit.evaluate(EstimatorConfig())
+    r1 = fit.evaluate(ClimberEstimatorConfig())
+    r2 = fit.evaluate(ClimberEstimatorConfig())
     assert len(calls) == 2
     assert r1.score == r2.score
     assert set(r1.groups) == {"slow", "fast"}
     assert r1.score == pytest.approx(np.mean(list(r1.groups.values())))
     assert r1.breakdown["positions_mae"] > 0 and set(r1.scenarios) == {s.label for s in specs}
-    worst = Fitness(specs, aggregate="worst").evaluate(EstimatorConfig())
+    worst = Fitness(specs, aggregate="worst").evaluate(ClimberEstimatorConfig())
     assert worst.score == pytest.approx(max(r1.groups.values()))
     zeros = fit.baseline("zeros")
     assert zeros.score != r1.score

@@ -162,7 +162,7 @@ def test_known_classes_are_specific():
     """A class of no owner (an estimator's NaN on a config, a traceback in the estimator code)
     is not excused."""
     assert ff.owner(ff.Failure("config", "m", "nonfinite", "accepted: non-finite angles", "")) is None
-    assert ff.owner(ff.Failure("config", "m", "traceback", "KeyError in estimator/config.py:from_dict", "")) is None
+    assert ff.owner(ff.Failure("config", "m", "traceback", "KeyError in estimator/climber/config.py:from_dict", "")) is None
     assert ff.owner(ff.Failure("frames_csv", "m", "changed", "reading changed an input", "")) is None
     assert ff.owner(ff.Failure("config", "m", "traceback", "RecursionError in tomlfile.py:read_toml", "")) is not None
 

@@ -13,8 +13,8 @@ import pytest
 from evo.arm import gyro as mp
 from evo.arm.geometry import CALIBRATION_POSE
 from evo.errors import FramesError
-from evo.estimator import Estimator, EstimatorConfig, load_config
-from evo.estimator.config import from_dict, to_dict
+from evo.estimator import Estimator, ClimberEstimatorConfig, load_config
+from evo.estimator.climber.config import from_dict, to_dict
 from evo.fitness.frames import frames_from_table, read_frames, write_frames
 from evo.fitness.scenario import GyroSpec, NoiseSpec, ScenarioSpec, simulate
 from evo.fitness.scenarios import scenario_set, split_set
@@ -175,11 +175,11 @@ def test_gyro_section_is_optional_and_round_trips():
     d["gyro"]["calibration"] = -1.0
     with pytest.raises(Exception, match=r"\[gyro\] calibration"):
         from_dict(d, "c.toml")
-    assert EstimatorConfig().uses_gyro is False
+    assert ClimberEstimatorConfig().uses_gyro is False
 
 
 def test_the_gyro_space_has_gyro_genes_and_runs_on_gyro_sets_pick_it():
-    from evo.estimator.space import DEFAULT_SPACE, GYRO_SPACE, ClimberSpace
+    from evo.estimator.climber.space import DEFAULT_SPACE, GYRO_SPACE, ClimberSpace
     from evo.search.settings import RunSettings
     extra = [n for n in GYRO_SPACE.genes.names if n not in DEFAULT_SPACE.genes.names]
     assert extra == ["gyro.on", "gyro.weight", "gyro.exponent", "gyro.components.0", "gyro.components.1",

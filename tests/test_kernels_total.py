@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 
 from evo.arm.geometry import DEFAULT_GEOMETRY
 from evo.estimator import Estimator
-from evo.estimator.config import SCHEMA as CLIMBER_SCHEMA, from_dict as climber_from_dict, to_dict as climber_to_dict
+from evo.estimator.climber.config import SCHEMA as CLIMBER_SCHEMA, from_dict as climber_from_dict, to_dict as climber_to_dict
 from evo.estimator.kalman import KalmanConfig, KalmanEstimator
 from evo.estimator.kalman import bank, readout, selfcal
 from evo.estimator.kalman.config import SCHEMA as KALMAN_SCHEMA
@@ -135,7 +135,7 @@ def kalman_configs(draw):
 
 @st.composite
 def climber_configs(draw):
-    """An EstimatorConfig with every key drawn at its schema's edges (lower below upper)."""
+    """An ClimberEstimatorConfig with every key drawn at its schema's edges (lower below upper)."""
     data = climber_to_dict(static_config())
     data["gyro"] = {"weight": 1.0, "exponent": 1.0, "components": [1.0] * 3, "calibration": 0.5}
     for section, keys in CLIMBER_SCHEMA.items():
@@ -348,7 +348,7 @@ def test_read_only_inputs_compile_no_second_signature_and_give_the_same_bits(con
     """pandas 3 hands out read-only arrays (a one-row frames file gives read-only readings):
     the kernels take them in the one layout they are compiled for (evo.jit.kernel_array), so
     no first call compiles a second signature (a minute, found by tests/fuzz_formats.py)."""
-    from evo.estimator import kernel
+    from evo.estimator.climber import kernel
     from evo.estimator.kalman import filter as kfilter
     from evo.estimator.registry import estimate_frames
     from evo.fitness.scenario import ScenarioSpec

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from evo.errors import ConfigError
-from evo.estimator.space import ClimberSpace
-from evo.handset import HANDSET
+from evo.estimator.climber.space import ClimberSpace
+from evo.estimator.climber.handset import HANDSET
 from evo.search.cma import CmaEs
 from evo.search.genes import Gene, GeneSpace
 from evo.search.niche import NicheSearch

@@ -311,7 +311,7 @@ def test_numba_without_a_writable_cache_falls_back_with_one_warning():
             "numba.njit = njit\n"
             "with warnings.catch_warnings(record=True) as w:\n"
             "    warnings.simplefilter('always')\n"
-            "    import evo.estimator.kernel, evo.estimator.kalman.filter\n    import evo.jit as k\n"
+            "    import evo.estimator.climber.kernel, evo.estimator.kalman.filter\n    import evo.jit as k\n"
             "print(k.CACHE, sum('numba cannot write its cache' in str(x.message) for x in w))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "1"]

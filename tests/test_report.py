@@ -17,7 +17,7 @@ from evo.estimator.registry import save_config
 from evo.fitness.fitness import Fitness, Objective, score
 from evo.fitness.metrics import QUANTITIES, STATISTICS
 from evo.fitness.scenarios import SWEEP_TIMES, scenario_set
-from evo.handset import HANDSET
+from evo.estimator.climber.handset import HANDSET
 from evo.search.folder import RunFolder
 from evo.search.settings import RunSettings
 from evo.report import figures, hypotheses

@@ -10,8 +10,8 @@ import copy
 import pytest
 
 from evo.errors import EvoError
-from evo.estimator.config import SCHEMA, from_dict, to_dict, EstimatorConfig
-from evo.estimator.space import DEFAULT_SPACE, SPACE_SCHEMA, ClimberSpace
+from evo.estimator.climber.config import SCHEMA, from_dict, to_dict, ClimberEstimatorConfig
+from evo.estimator.climber.space import DEFAULT_SPACE, SPACE_SCHEMA, ClimberSpace
 from evo.fitness.scenario import NOISE_CONSTRAINTS, SPEC_CONSTRAINTS, NoiseSpec, ScenarioSpec
 from evo.fitness.scenarios import scenario_set
 from evo.schema import Interval, IsBool, ListOf, NumberOrRange, OneOf
@@ -48,7 +48,7 @@ def test_every_constraint_generates_values_it_refuses():
 @pytest.mark.parametrize("section, key, bad", [
     (s, k, bad) for s, keys in SCHEMA.items() for k, c in keys.items() for bad in c.invalid_examples()])
 def test_config_files(section, key, bad):
-    data = to_dict(EstimatorConfig().with_term("gyro", weight=1.0))  # [gyro] is written when on
+    data = to_dict(ClimberEstimatorConfig().with_term("gyro", weight=1.0))  # [gyro] is written when on
     data[section][key] = bad
     refuses(lambda: from_dict(data, "cfg.toml"), bad, "cfg.toml", f"[{section}] {key}")
 

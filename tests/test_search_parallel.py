@@ -12,7 +12,7 @@ from evo.fitness.scenarios import scenario_set
 from evo.search.ga import GeneticAlgorithm
 from evo.search.parallel import Evaluator, cached_scenarios
 from evo.search.loop import search_in_memory
-from evo.estimator.space import ClimberSpace
+from evo.estimator.climber.space import ClimberSpace
 
 #: A tiny fitness: 2 scenarios of 5 s, a climber with 5 halvings.
 SPACE = ClimberSpace(halvings=5)

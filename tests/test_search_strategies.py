@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from evo.errors import ConfigError
-from evo.handset import HANDSET
+from evo.estimator.climber.handset import HANDSET
 from evo.search.base import Strategy
 from evo.search.ga import GeneticAlgorithm
 from evo.search.operators.crossover import mixed_crossover, sbx
@@ -21,7 +21,7 @@ from evo.search.operators.selection import tournament
 from evo.search.operators.termination import MaxGenerations, Stagnation, TerminationState, TimeBudget, any_of
 from evo.search.random_search import RandomSearch
 from evo.search.registry import STRATEGIES
-from evo.estimator.space import DEFAULT_SPACE as DEFAULT_CODEC, ClimberSpace
+from evo.estimator.climber.space import DEFAULT_SPACE as DEFAULT_CODEC, ClimberSpace
 
 CODEC = ClimberSpace(halvings=(4, 16))
 SPACE = CODEC.genes

@@ -15,7 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from evo.arm.sensor import G  # noqa: E402
-from evo.estimator import Estimator, EstimatorConfig, gravity_only  # noqa: E402
+from evo.estimator import Estimator, ClimberEstimatorConfig, gravity_only  # noqa: E402
 from evo.fitness.scenario import ScenarioSpec, simulate  # noqa: E402
 from evo.view.live import LiveView  # noqa: E402
 from evo.view.scene import build_scene  # noqa: E402
@@ -30,7 +30,7 @@ def agg_figure():
 def test_a_fast_producer_loses_no_estimate_and_the_display_keeps_its_rate():
     sc = simulate(ScenarioSpec(seed=4, regime="fast", duration=3.0, dt=0.01))  # 301 frames
     f = sc.frames
-    configs = {"initial": EstimatorConfig(), "gravity": gravity_only()}
+    configs = {"initial": ClimberEstimatorConfig(), "gravity": gravity_only()}
     view = LiveView(sc.geometry, list(configs), agg_figure(), display_fps=20.0, label="synthetic")
     estimators = {n: Estimator(c, sc.geometry) for n, c in configs.items()}
     done = threading.Event()

@@ -67,7 +67,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(default: the first +gyro set compared, else the first set)")
     p.add_argument("--handset", default="runs/handset", metavar="DIR",
                    help="folder of hand-set configurations, all included (default: runs/handset; "
-                        "evo.handset's when the folder has none)")
+                        "evo.estimator.climber.handset's when the folder has none)")
     p.add_argument("--logs-dir", default=None, metavar="DIR",
                    help="the folder of registered sessions for the 'logs' set (evo align --save; docs/live.md)")
     p.add_argument("--n-jobs", type=int, default=2, metavar="N", help="parallel workers (default: 2)")

@@ -16,7 +16,7 @@ import numpy as np
 
 from evo.arm.geometry import ArmGeometry
 from evo.errors import ConfigError
-from evo.estimator.estimator import Estimator, gravity_only
+from evo.estimator.climber.estimator import Estimator, gravity_only
 from evo.estimator.family import Family
 from evo.schema import OneOf, check_value
 

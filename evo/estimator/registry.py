@@ -15,7 +15,8 @@ import numpy as np
 
 from evo.arm.geometry import ArmGeometry
 from evo.errors import ConfigError
-from evo.estimator import baselines, climber
+from evo.estimator import baselines
+from evo.estimator.climber import family as climber
 from evo.estimator.kalman import family as kalman
 from evo.estimator.family import Codec, Family, StreamEstimator
 from evo.tomlfile import dumps_toml, read_toml, write_toml

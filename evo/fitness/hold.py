@@ -350,7 +350,7 @@ def config_hold(config: object) -> tuple[float, bool]:
     gyro's zero (a climber's ``[gyro] calibration``); (0, False): none."""
     if getattr(config, "start", None) == "calibration":
         return float(getattr(config, "calibration")), True
-    uses = getattr(config, "uses_gyro", False)  # the climber's EstimatorConfig: a property
+    uses = getattr(config, "uses_gyro", False)  # the climber's ClimberEstimatorConfig: a property
     if (uses() if callable(uses) else bool(uses)) and getattr(config, "gyro_calibration", 0.0) > 0:
         return float(getattr(config, "gyro_calibration")), False
     return 0.0, False

@@ -18,7 +18,7 @@ from typing import Any, Iterable, Sequence
 from evo.errors import ConfigError
 from evo.estimator.baselines import BASELINES, BaselineConfig
 from evo.estimator.registry import load_config
-from evo.handset import HANDSET
+from evo.estimator.climber.handset import HANDSET
 from evo.presets import looks_like_name, presets
 from evo.search.folder import RunFolder
 from evo.search.verify import check_best_toml, verified_hall
@@ -37,7 +37,7 @@ class Contender:
         kind: "baseline", "handset", "evolved" (a run folder) or "config" (a TOML file).
         config: the estimator configuration, of any family (None for a baseline).
         baseline: the baseline name ("zeros" or "gravity") or None.
-        source: where it came from (a path, or "evo.handset").
+        source: where it came from (a path, or "evo.estimator.climber.handset").
         evolved_for: the regime a run was evolved for (runs only; None when unknown).
         evolved_from: the configuration a run started from (runs seeded with the hand-set
             configs: the thesis's initial one), for S1.
@@ -109,14 +109,14 @@ def path_contender(text: str) -> Contender:
 
 def handset_contenders(folder: Path | None) -> list[Contender]:
     """Every hand-set configuration: the files ``folder/*.toml`` when there are any, else
-    :data:`evo.handset.HANDSET` (the same configurations, from code)."""
+    :data:`evo.estimator.climber.handset.HANDSET` (the same configurations, from code)."""
     files = sorted(Path(folder).glob("*.toml")) if folder is not None and Path(folder).is_dir() else []
     if files:
-        # The order of evo.handset first (the thesis's order), then any other files by name.
+        # The order of evo.estimator.climber.handset first (the thesis's order), then any other files by name.
         rank = {n: i for i, n in enumerate(HANDSET)}
         files.sort(key=lambda p: (rank.get(p.stem, len(rank)), p.stem))
         return [Contender(name=p.stem, kind="handset", config=load_config(p), source=str(p)) for p in files]
-    return [Contender(name=n, kind="handset", config=c, source="evo.handset") for n, (c, _) in HANDSET.items()]
+    return [Contender(name=n, kind="handset", config=c, source="evo.estimator.climber.handset") for n, (c, _) in HANDSET.items()]
 
 
 def baseline_contenders() -> list[Contender]:
@@ -137,7 +137,7 @@ def gather(paths: Sequence[str], handset_dir: Path | None = Path("runs/handset")
     A given path that is one of the hand-set files is not added twice.
     """
     out = baseline_contenders() + handset_contenders(handset_dir)
-    seen = {Path(c.source).resolve() for c in out if c.kind == "handset" and c.source != "evo.handset"}
+    seen = {Path(c.source).resolve() for c in out if c.kind == "handset" and c.source != "evo.estimator.climber.handset"}
     taken = {c.name for c in out}
     for c in [path_contender(p) for p in paths] + list(extra):
         if c.kind == "config" and Path(c.source).resolve() in seen:

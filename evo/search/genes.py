@@ -3,7 +3,7 @@ settings"; SPEC §6; docs/search.md "The space").
 
 A :class:`GeneSpace` is an ordered tuple of :class:`Gene`; it knows genome checks, unit
 coordinates and sampling, and nothing of what the genes mean: an estimator family's codec
-(for the climber, :mod:`evo.estimator.space`) turns genomes into configs and back.
+(for the climber, :mod:`evo.estimator.climber.space`) turns genomes into configs and back.
 
 **Genomes are in natural units** (a float64 per gene): ``log`` and ``real`` genes hold the
 value itself (``0.05``, not its logarithm), ``int`` genes an integral float, ``choice`` genes

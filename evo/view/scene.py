@@ -19,7 +19,7 @@ positions L_n over the estimates of frames k−2, k−1, k with the real frame i
     a_n = ((L_n(k) − L_n(k−1)) / dt0 − (L_n(k−1) − L_n(k−2)) / dt1) / (dt0/2 + dt1/2),
 
 exactly the estimator's dynamic term with its default "current" alignment
-(:mod:`evo.estimator.reference`), and a_n = 0 on the first two frames. Why: (1) it is causal,
+(:mod:`evo.estimator.climber.reference`), and a_n = 0 on the first two frames. Why: (1) it is causal,
 so a frame's residual is the same in a replay as in a live view, which only has frames up
 to now; (2) it is what the estimator itself compares the reading with, so a small residual
 means the estimator found what it looked for; (3) differencing positions, not angles, is

@@ -25,8 +25,8 @@ import numpy as np
 
 from evo.arm.geometry import CALIBRATION_POSE, DEFAULT_GEOMETRY, ArmGeometry
 from evo.arm.sensor import dequantise
-from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
-from evo.estimator.estimator import Estimator
+from evo.estimator.climber.config import ClimberConfig, ClimberEstimatorConfig, TermConfig
+from evo.estimator.climber.estimator import Estimator
 from evo.estimator.family import gyro_rows, require_gyro, stream_frame
 from evo.estimator.kalman import readout, selfcal
 from evo.estimator.kalman.bank import SPAWN_SEED, far_twins, run_bank, twins
@@ -42,10 +42,10 @@ SAT_LOW = float(dequantise(0)) + 1e-9
 SAT_HIGH = float(dequantise(255)) - 1e-9
 
 
-def static_config(halvings: int = 16) -> EstimatorConfig:
+def static_config(halvings: int = 16) -> ClimberEstimatorConfig:
     """The climber as a static solver: the static term within the joint limits."""
     ones3, ones7 = (1.0,) * 3, (1.0,) * 7
-    return EstimatorConfig(
+    return ClimberEstimatorConfig(
         static=TermConfig(1.0, 1.0, ones3), domain=TermConfig(1.0, 1.0, ones7),
         smooth0=TermConfig(0.0, 1.0, ones7), smooth1=TermConfig(0.0, 1.0, ones7),
         dynamic=TermConfig(0.0, 2.0, ones3), climber=ClimberConfig(halvings=halvings),
@@ -78,7 +78,7 @@ class KalmanEstimator:
         self._pose = np.clip(np.array(CALIBRATION_POSE, float), self._lower, self._upper)
         self._held_end = readout.held_end(self.geometry)
         #: Called after each frame of a bank with the angles of every filter it holds (H, 7)
-        #: and the leader's row: a measurement hook (bench/kalman_eval.py --bank-oracle).
+        #: and the leader's row: a measurement hook (bench/studies/kalman_eval.py --bank-oracle).
         self.on_bank_frame: Callable[[np.ndarray, int], None] | None = None
         self.reset()
 

@@ -1,4 +1,4 @@
-"""The estimator's compiled hot loop (numba), equal to :mod:`evo.estimator.reference`
+"""The estimator's compiled hot loop (numba), equal to :mod:`evo.estimator.climber.reference`
 frame by frame (thesis: "Algorithm implementation"; SPEC §5).
 
 It performs the reference's floating-point operations in the reference's order, so the
@@ -35,7 +35,7 @@ import math
 import numpy as np
 
 from evo.arm.sensor import G
-from evo.estimator.model import MIN_READING, TIE_RTOL, Params
+from evo.estimator.climber.model import MIN_READING, TIE_RTOL, Params
 
 # Offsets into a state row: per-angle scalars first, then one block per sensor, ordered
 # so that what a move of angle i can change is the scalars of i plus one tail [BLOCK_LO, end).

@@ -81,7 +81,7 @@ def _term(weight: float, exponent: float, n: int, component: float = 1.0) -> Ter
 
 
 @dataclass(frozen=True)
-class EstimatorConfig:
+class ClimberEstimatorConfig:
     """The whole estimator setting. Defaults: the thesis's initial hand-set configuration,
     ``e_s0 + e_s1 + e_dyn²`` with smoothness 0.01 and domain 1."""
 
@@ -109,10 +109,10 @@ class EstimatorConfig:
     def term(self, name: str) -> TermConfig:
         return getattr(self, name)
 
-    def with_term(self, name: str, **changes: Any) -> "EstimatorConfig":
+    def with_term(self, name: str, **changes: Any) -> "ClimberEstimatorConfig":
         return replace(self, **{name: replace(self.term(name), **changes)})
 
-    def without_provenance(self) -> "EstimatorConfig":
+    def without_provenance(self) -> "ClimberEstimatorConfig":
         return replace(self, provenance=())
 
 
@@ -176,7 +176,7 @@ _GYRO_OFF = {"weight": 0.0, "exponent": 1.0, "components": [1.0, 1.0, 1.0], "cal
 
 # --- conversion -------------------------------------------------------------------------
 
-def to_dict(config: EstimatorConfig) -> dict[str, Any]:
+def to_dict(config: ClimberEstimatorConfig) -> dict[str, Any]:
     """Plain data (TOML-ready) of a config."""
     out: dict[str, Any] = {"format": FORMAT}
     for name in TERMS:
@@ -199,7 +199,7 @@ def to_dict(config: EstimatorConfig) -> dict[str, Any]:
     return out
 
 
-def from_dict(data: dict[str, Any], source: str = "<config>") -> EstimatorConfig:
+def from_dict(data: dict[str, Any], source: str = "<config>") -> ClimberEstimatorConfig:
     """A validated config from plain data; errors name ``source`` and the key."""
     validate(data, source)
     terms = {
@@ -209,7 +209,7 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> EstimatorConfig
     }
     cl = data["climber"]
     g = data.get(GYRO_TERM, _GYRO_OFF)
-    return EstimatorConfig(
+    return ClimberEstimatorConfig(
         **terms,
         alignment=data["dynamic"]["alignment"],
         bounds=JointLimits(lower=tuple(float(v) for v in data["domain"]["lower"]),
@@ -224,5 +224,5 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> EstimatorConfig
     )
 
 
-def dumps_config(config: EstimatorConfig, header: str = "") -> str:
+def dumps_config(config: ClimberEstimatorConfig, header: str = "") -> str:
     return dumps_toml(to_dict(config), header)

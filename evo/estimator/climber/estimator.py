@@ -13,15 +13,15 @@ from typing import Literal
 import numpy as np
 
 from evo.arm.geometry import DEFAULT_GEOMETRY, ArmGeometry
-from evo.estimator import kernel, reference
+from evo.estimator.climber import kernel, reference
 from evo.estimator.family import gyro_rows, require_gyro, stream_frame
-from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
-from evo.estimator.model import make_params
+from evo.estimator.climber.config import ClimberConfig, ClimberEstimatorConfig, TermConfig
+from evo.estimator.climber.model import make_params
 
-def gravity_only() -> EstimatorConfig:
+def gravity_only() -> ClimberEstimatorConfig:
     """The static term alone, no constraints: the thesis's "free form" gravity baseline."""
     off7, off3 = (1.0,) * 7, (1.0,) * 3
-    return EstimatorConfig(
+    return ClimberEstimatorConfig(
         static=TermConfig(1.0, 1.0, off3), domain=TermConfig(0.0, 1.0, off7),
         smooth0=TermConfig(0.0, 1.0, off7), smooth1=TermConfig(0.0, 1.0, off7),
         dynamic=TermConfig(0.0, 2.0, off3), climber=ClimberConfig(),
@@ -38,7 +38,7 @@ class Estimator:
         backend: "kernel" (compiled, the default) or "reference" (plain, for checking; batch only).
     """
 
-    def __init__(self, config: EstimatorConfig, geometry: ArmGeometry = DEFAULT_GEOMETRY,
+    def __init__(self, config: ClimberEstimatorConfig, geometry: ArmGeometry = DEFAULT_GEOMETRY,
                  backend: Literal["kernel", "reference"] = "kernel") -> None:
         if backend not in ("kernel", "reference"):
             raise ValueError(f"backend must be 'kernel' or 'reference', got {backend!r}")

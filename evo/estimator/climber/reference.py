@@ -4,7 +4,7 @@
 Every candidate pose goes through the arm model's own forward kinematics
 (:func:`evo.arm.kinematics.forward_kinematics`, the SPEC's rotation matrices), and every
 term is computed as printed. It is slow on purpose of clarity; the compiled kernel
-(:mod:`evo.estimator.kernel`) must give the same angles on every frame.
+(:mod:`evo.estimator.climber.kernel`) must give the same angles on every frame.
 
 Per frame k, with previous estimates p0 = x(k-1), p1 = x(k-2) and readings o (m/s²):
 
@@ -38,8 +38,8 @@ import numpy as np
 from evo.arm.geometry import ArmGeometry
 from evo.arm.kinematics import forward_kinematics
 from evo.arm.sensor import GRAVITY
-from evo.estimator.config import EstimatorConfig
-from evo.estimator.model import MIN_READING, TIE_RTOL
+from evo.estimator.climber.config import ClimberEstimatorConfig
+from evo.estimator.climber.model import MIN_READING, TIE_RTOL
 
 Z = np.array([0.0, 0.0, 1.0])
 AXES_XY = (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
@@ -83,7 +83,7 @@ class Frame:
             self.l1 = forward_kinematics(p1, geometry).sensors[0]
 
 
-def error(x: np.ndarray, f: Frame, config: EstimatorConfig, geometry: ArmGeometry) -> float:
+def error(x: np.ndarray, f: Frame, config: ClimberEstimatorConfig, geometry: ArmGeometry) -> float:
     """The total error of candidate pose x."""
     pose = forward_kinematics(x, geometry)
     frames, positions = pose.frames[0], pose.sensors[0]
@@ -115,7 +115,7 @@ def error(x: np.ndarray, f: Frame, config: EstimatorConfig, geometry: ArmGeometr
     return float(total)
 
 
-def climb(start: np.ndarray, f: Frame, config: EstimatorConfig, geometry: ArmGeometry) -> np.ndarray:
+def climb(start: np.ndarray, f: Frame, config: ClimberEstimatorConfig, geometry: ArmGeometry) -> np.ndarray:
     """Coordinate hill climbing with halving steps from ``start`` (thesis: "Error minimising approach")."""
     c = config.climber
     x = start.copy()
@@ -138,7 +138,7 @@ def climb(start: np.ndarray, f: Frame, config: EstimatorConfig, geometry: ArmGeo
     return x
 
 
-def estimate(t: np.ndarray, readings: np.ndarray, config: EstimatorConfig,
+def estimate(t: np.ndarray, readings: np.ndarray, config: ClimberEstimatorConfig,
              geometry: ArmGeometry, gyro: np.ndarray | None = None) -> np.ndarray:
     """Angles (N, 7) for frame times (N,), readings (N, 3, 3) in m/s² and gyro rates
     (N, 3, 3) in rad/s or None."""

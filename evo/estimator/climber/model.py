@@ -12,7 +12,7 @@ import numpy as np
 
 from evo.arm.geometry import ArmGeometry
 from evo.arm.kinematics import _RZ90
-from evo.estimator.config import ALL_TERMS, EstimatorConfig
+from evo.estimator.climber.config import ALL_TERMS, ClimberEstimatorConfig
 
 #: A candidate must beat the current error by this relative margin to be taken. Moves of
 #: exactly 2π (or any move the error cannot see) change the error by rounding only; this
@@ -54,7 +54,7 @@ class Params:
     gyro_calibration: float = 0.0
 
 
-def make_params(config: EstimatorConfig, geometry: ArmGeometry) -> Params:
+def make_params(config: ClimberEstimatorConfig, geometry: ArmGeometry) -> Params:
     n = len(ALL_TERMS)
     weight = np.zeros(n)
     exponent = np.ones(n)

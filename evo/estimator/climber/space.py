@@ -1,5 +1,5 @@
 """The climber family's search space and codec: which settings of an
-:class:`EstimatorConfig` are genes, and how a genome maps to and from a config (thesis:
+:class:`ClimberEstimatorConfig` are genes, and how a genome maps to and from a config (thesis:
 "Finding optimal algorithm settings", "Combining the error functions"; SPEC §5–6;
 docs/search.md "The space").
 
@@ -38,10 +38,11 @@ from evo.arm.geometry import CALIBRATION_POSE, DEFAULT_LIMITS
 from evo.errors import ConfigError
 from evo.schema import Interval, IsBool, ListOf, NumberOrRange, OneOf, check_sections, show
 from evo.search.genes import Gene, GeneSpace
-from evo.estimator.config import (
+from evo.estimator.climber.config import (
     ALIGNMENTS, ALL_TERMS, EXPONENT_RANGE, GYRO_TERM, MAX_GYRO_CALIBRATION, MAX_WEIGHT, N_COMPONENTS, TERMS,
-    ClimberConfig, EstimatorConfig, TermConfig, to_dict,
+    ClimberConfig, ClimberEstimatorConfig, TermConfig, to_dict,
 )
+from evo.estimator.climber.handset import HANDSET
 
 SPACE_FORMAT = 1
 
@@ -184,7 +185,7 @@ class ClimberSpace:
         lo, hi = self.weight_range
         return float(np.clip(math.sqrt(lo * hi), lo, hi))
 
-    def decode(self, genome: Sequence[float]) -> EstimatorConfig:
+    def decode(self, genome: Sequence[float]) -> ClimberEstimatorConfig:
         """The config a genome stands for."""
         g = dict(zip(self.genes.names, (float(v) for v in self.genes.check_genome(genome))))
         chosen = {gene.name: gene.choices[int(g[gene.name])] for gene in self.genes.genes if gene.categorical}
@@ -206,10 +207,10 @@ class ClimberSpace:
             **({"start_pose": CALIBRATION_POSE} if self.gyro else {}),
         )
         gyro = {"gyro_calibration": self.gyro_calibration} if self.gyro else {}
-        return EstimatorConfig(**terms, alignment=chosen.get("dynamic.alignment", self.alignment),
+        return ClimberEstimatorConfig(**terms, alignment=chosen.get("dynamic.alignment", self.alignment),
                                bounds=DEFAULT_LIMITS, climber=climber, **gyro)
 
-    def encode(self, config: EstimatorConfig) -> np.ndarray:
+    def encode(self, config: ClimberEstimatorConfig) -> np.ndarray:
         """The genome of a config; :class:`ConfigError` naming the setting if the space cannot
         represent it exactly."""
         values: dict[str, float] = {}
@@ -269,7 +270,7 @@ class ClimberSpace:
         if self.gyro:
             fixed("gyro.calibration", config.gyro_calibration, self.gyro_calibration)
         else:
-            fixed("gyro", (config.gyro, config.gyro_calibration), (EstimatorConfig().gyro, 0.0))
+            fixed("gyro", (config.gyro, config.gyro_calibration), (ClimberEstimatorConfig().gyro, 0.0))
         fixed("domain bounds", config.bounds, DEFAULT_LIMITS)
         return np.array([values[n] for n in self.genes.names], dtype=float)
 
@@ -335,8 +336,6 @@ class ClimberSpace:
         space that fixes, say, fewer halvings still starts from the thesis's weights); configs
         the space cannot represent are left out. A gyro space has each of them twice: without
         the gyro term and with :data:`HANDSET_GYRO`, from the calibration pose."""
-        from evo.handset import HANDSET
-
         out = []
         for config, _ in HANDSET.values():
             fixed = {k: getattr(self, k) for k in ("first_step", "halvings", "passes")
