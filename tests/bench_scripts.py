@@ -10,8 +10,9 @@ BENCH = Path(__file__).resolve().parents[1] / "bench"
 
 
 def load_bench(name: str) -> ModuleType:
-    """``bench/NAME.py`` as a fresh module named ``bench_NAME``."""
-    spec = importlib.util.spec_from_file_location(f"bench_{name}", BENCH / f"{name}.py")
+    """``bench/NAME.py`` as a fresh module named ``bench_NAME`` (a study: ``"studies/NAME"``,
+    module ``bench_studies_NAME``)."""
+    spec = importlib.util.spec_from_file_location(f"bench_{name.replace('/', '_')}", BENCH / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

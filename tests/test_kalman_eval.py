@@ -1,4 +1,4 @@
-"""bench/kalman_eval.py's pure parts (docs/model.md "What the slow target would take"): its
+"""bench/studies/kalman_eval.py's pure parts (docs/model.md "What the slow target would take"): its
 ``--noise`` overrides reach every scenario's noise model, its ``--noise`` and ``--with``
 overrides refuse unknown keys and bad values in one line, and its ``--bank-oracle`` figure is
 a per-frame choice among the bank's own filters."""
@@ -19,7 +19,7 @@ from evo.fitness.aligned import aligned_frame_errors
 
 @pytest.fixture(scope="module")
 def bench():
-    return load_bench("kalman_eval")
+    return load_bench("studies/kalman_eval")
 
 
 def test_noise_overrides_parse_and_name_what_is_wrong(bench):

@@ -1,4 +1,4 @@
-"""bench/observability.py (issue 11): what the readings can tell without an estimator.
+"""bench/studies/observability.py (issue 11): what the readings can tell without an estimator.
 
 Beyond the heading (tests/test_aligned.py), a pose can have a *static twin*: another pose
 inside the joint limits with the same three gravity directions and other end points; and the
@@ -19,7 +19,7 @@ from bench_scripts import load_bench
 
 
 def load_observability():
-    return load_bench("observability")
+    return load_bench("studies/observability")
 
 
 def test_a_pose_has_a_static_twin_with_the_same_gravity_and_other_end_points():

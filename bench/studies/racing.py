@@ -3,7 +3,7 @@ save on a committed run's real candidates, and which decisions it would change. 
 changed in a run; this replays candidates of chosen generations on the run's own training
 scenarios, per frame.
 
-    python bench/racing.py runs/all [--generations 1,10,30] [--n-jobs 2]
+    python bench/studies/racing.py runs/all [--generations 1,10,30] [--n-jobs 2]
 
 Rules measured, per generation, against the scores the run recorded (`positions_mae`, the
 mean over regimes of each regime's pooled mean):

@@ -4,7 +4,7 @@ started at the config itself, on one regime of a training set (issue 11; docs/mo
 "Reading out the hand's turn"). Where ``evo evolve`` searches a space from its seed, this
 searches around a config the evolved runs and the measurements already placed well.
 
-    python bench/kalman_refine.py --base runs/kalman/pull-slow-fit.toml --regime slow \
+    python bench/studies/kalman_refine.py --base runs/kalman/pull-slow-fit.toml --regime slow \
         --count 12 --duration 60 --evaluations 200 --out runs/kalman/slow-refined.toml
 
 A base without the read-out starts it at 0.6 rad, one without the offsets' weighting at
@@ -78,12 +78,12 @@ def main() -> None:
                 best = (scores[i], np.array(xs[i]))
             print(f"  {es.countevals} evaluations, {time.perf_counter() - t0:.0f} s, generation best "
                   f"{scores[i]:.5f}, best {best[0]:.5f}", flush=True)
-            provenance = (("refined_by", "bench/kalman_refine.py"), ("base", args.base), ("regime", args.regime),
+            provenance = (("refined_by", "bench/studies/kalman_refine.py"), ("base", args.base), ("regime", args.regime),
                           ("scenario_set", f"{args.set} {args.count} x {args.duration:g} s"),
                           ("objective", "aligned_positions_mae"), ("seed", str(args.seed)),
                           ("evaluations", str(es.countevals)), ("train_aligned_mae", f"{best[0]:.5f}"))
             save_kalman_config(replace(config_of(base, best[1]), provenance=provenance), args.out,
-                               header=f"{args.base} refined on {args.set}/{args.regime} by bench/kalman_refine.py")
+                               header=f"{args.base} refined on {args.set}/{args.regime} by bench/studies/kalman_refine.py")
     print(f"best: {best[0]:.5f}; " + ", ".join(f"{n} {v:.4g}" for n, v in zip(NAMES, np.exp(best[1])))
           + f"; wrote {args.out}")
 

@@ -17,7 +17,7 @@ changed (does the stall hinge on one discrete gene?).
 The same seed gives the same run as ``bench/peers.py``'s ``ga`` row (the printed best can be
 checked against its results.csv).
 
-    python bench/ga_stall.py --regime medium --budget 480 --seeds 0,1,2 --flip climber.stateless,dynamic.on
+    python bench/studies/ga_stall.py --regime medium --budget 480 --seeds 0,1,2 --flip climber.stateless,dynamic.on
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import sys
 import numpy as np
 from tabulate import tabulate
 
-from evo.estimator.space import ClimberSpace
+from evo.estimator.climber.space import ClimberSpace
 from evo.fitness.scenarios import scenario_set
 from evo.search.ga import GeneticAlgorithm
 from evo.search.parallel import Evaluator

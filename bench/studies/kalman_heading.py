@@ -2,7 +2,7 @@
 value (deg) in consecutive windows of each stream, pooled over a scenario set (issue 13:
 "heading error bounded over 60 s"; docs/model.md "Kalman with gyros").
 
-    python bench/kalman_heading.py runs/kalman-gyro/kalman-gyro.toml [--sets heldout+gyro/slow,heldout+gyro/fast] [--window 10]
+    python bench/studies/kalman_heading.py runs/kalman-gyro/kalman-gyro.toml [--sets heldout+gyro/slow,heldout+gyro/fast] [--window 10]
 
 Nothing here is asserted: read the numbers.
 """

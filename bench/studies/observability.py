@@ -1,7 +1,7 @@
 """What the readings can tell, measured without any estimator (docs/model.md "What
 accelerometers can observe"; issue 11's targets).
 
-    python bench/observability.py --sets heldout/slow,mocap --step 10 --starts 30
+    python bench/studies/observability.py --sets heldout/slow,mocap --step 10 --starts 30
 
 Two measurements per set, each on every ``step``-th frame:
 
@@ -18,7 +18,7 @@ Two measurements per set, each on every ``step``-th frame:
   noise model.
 
 Nothing is asserted: read the numbers. The estimators' figures for the same sets come from
-``evo compare`` / ``bench/kalman_eval.py``.
+``evo compare`` / ``bench/studies/kalman_eval.py``.
 """
 
 from __future__ import annotations

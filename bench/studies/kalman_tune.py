@@ -2,8 +2,8 @@
 the log of :data:`evo.estimator.kalman.KALMAN_GENES` on a small training set, then write
 the best config (the quick search behind docs/model.md "Kalman family").
 
-    python bench/kalman_tune.py --regime fast --out runs/kalman/fast.toml [--maxiter 20] [--seed 1]
-    python bench/kalman_tune.py --gyro --set train-noisy+gyro --regime all --out runs/kalman-gyro/kalman-gyro.toml
+    python bench/studies/kalman_tune.py --regime fast --out runs/kalman/fast.toml [--maxiter 20] [--seed 1]
+    python bench/studies/kalman_tune.py --gyro --set train-noisy+gyro --regime all --out runs/kalman-gyro/kalman-gyro.toml
 
 With ``--gyro`` the base config becomes its gyro form (:func:`evo.estimator.kalman.config.gyro_config`
 unless the base already uses the gyro) and the genes are :data:`KALMAN_GENES_WITH_GYRO`.
@@ -84,14 +84,14 @@ def main() -> None:
                                  popsize=args.popsize, polish=False, tol=1e-4, callback=progress)
     best = config_of(res.x)
     r = score(kalman(best), scs)
-    best = replace(best, provenance=(("tuned_by", "bench/kalman_tune.py"), ("regime", args.regime),
+    best = replace(best, provenance=(("tuned_by", "bench/studies/kalman_tune.py"), ("regime", args.regime),
                                      ("scenario_set", f"{args.set} {args.count} x {args.duration:g} s"),
                                      ("objective", args.objective), ("seed", str(args.seed)),
                                      ("maxiter", str(args.maxiter)), ("popsize", str(args.popsize)),
                                      ("evaluations", str(calls[0])),
                                      ("train_raw_mae", f"{r['raw']:.4f}"), ("train_aligned_mae", f"{r['aligned']:.4f}")))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    save_kalman_config(best, args.out, header=f"Kalman config tuned on {args.set}/{args.regime} by bench/kalman_tune.py")
+    save_kalman_config(best, args.out, header=f"Kalman config tuned on {args.set}/{args.regime} by bench/studies/kalman_tune.py")
     print(f"best: raw {r['raw']:.4f} aligned {r['aligned']:.4f} heading {r['heading']:.1f} deg; wrote {args.out}")
 
 

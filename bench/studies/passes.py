@@ -2,7 +2,7 @@
 initial configuration for 1, 2, 4 and 100 passes per level on the train sets (the
 measurement behind the default ``passes = 1``, docs/model.md).
 
-    python bench/passes.py [--regimes slow,fast] [--passes 1,2,4,100]
+    python bench/studies/passes.py [--regimes slow,fast] [--passes 1,2,4,100]
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import argparse
 import time
 from dataclasses import replace
 
-from evo.estimator import EstimatorConfig
+from evo.estimator import ClimberEstimatorConfig
 from evo.fitness import Fitness, scenario_set
 
 
@@ -20,7 +20,7 @@ def main() -> None:
     ap.add_argument("--regimes", default="slow,fast")
     ap.add_argument("--passes", default="1,2,4,100")
     args = ap.parse_args()
-    base = EstimatorConfig()
+    base = ClimberEstimatorConfig()
     print("| regime | passes | positions_mae (m) | frames/s |")
     print("|---|---|---|---|")
     for regime in args.regimes.split(","):

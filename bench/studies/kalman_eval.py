@@ -1,7 +1,7 @@
 """Score kalman configs and the climber's evolved configs, raw and heading-aligned, on the
 named scenario sets (the measurements behind docs/model.md "Kalman family").
 
-    python bench/kalman_eval.py --kalman runs/kalman/fast.toml --climber runs/fast/best_export.toml \
+    python bench/studies/kalman_eval.py --kalman runs/kalman/fast.toml --climber runs/fast/best_export.toml \
         --sets heldout/fast,mocap,sweep
 
 Each line: set/regime, estimator, end-point MAE raw, aligned per frame and aligned by one

@@ -1,8 +1,8 @@
 """Benchmark (issue 12, item 4): the all-regime run with and without racing, side by side, one
 right after the other on the same machine, each best config then scored on the held-out set.
 
-    python bench/racing_runs.py --out runs/racing-bench            # the variants below, in order
-    python bench/racing_runs.py --out runs/racing-bench --report-only
+    python bench/studies/racing_runs.py --out runs/racing-bench            # the variants below, in order
+    python bench/studies/racing_runs.py --out runs/racing-bench --report-only
 
 Each variant is one ``evo evolve --regime all --name VARIANT --runs-dir OUT --quiet ...`` (its
 flags are printed and stored), timed as a whole process (wall seconds, workers' start and

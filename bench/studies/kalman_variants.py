@@ -3,8 +3,8 @@ start (static / middle), clamping, saturation handling, iterations, and (with it
 deviations file) the state without accelerations. The measurement behind docs/model.md
 "Kalman family".
 
-    python bench/kalman_variants.py runs/kalman/fast.toml --regime fast [--rates runs/kalman/first/fast-rates.toml]
-    python bench/kalman_variants.py runs/kalman/first/slow.toml --regime slow --noise-sources runs/medium/best_export.toml
+    python bench/studies/kalman_variants.py runs/kalman/fast.toml --regime fast [--rates runs/kalman/first/fast-rates.toml]
+    python bench/studies/kalman_variants.py runs/kalman/first/slow.toml --regime slow --noise-sources runs/medium/best_export.toml
 
 Scored on training seeds the tuning never saw (train scenarios 3..5 of 30 s) and on the
 held-out set. Each line: variant, raw and aligned end-point MAE, heading error, repairs.
