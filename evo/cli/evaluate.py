@@ -2,7 +2,10 @@
 (SPEC §6). The "mocap" set (real motion-capture clips, :mod:`evo.mocap`) is evaluated
 once, not per regime, and reported per clip and arm as well as pooled. Next to the mean
 heading error it prints the heading drift, the growth of |heading error| per minute
-(:mod:`evo.report.drift`, issue 13: what gyros buy)."""
+(:mod:`evo.report.drift`, issue 13: what gyros buy). On streams that fill two minutes or more
+(heldout-long) it also prints the raw end-point MAE and mean heading error in each minute
+after the calibration hold, and on streams that start with a hold (the +gyro sets) the raw
+figures without the hold's frames (:mod:`evo.fitness.minutes`, issue 24 item 2)."""
 
 from __future__ import annotations
 
@@ -21,6 +24,8 @@ from evo.fitness.fitness import Fitness, FitnessResult, Objective, score_estimat
 from evo.fitness.aligned import (ALIGNED_QUANTITIES, ALIGNED_UNITS, WINDOW_S, AlignedSums, aligned_error_sums,
                                  check_window, window_note)
 from evo.fitness.metrics import QUANTITIES, UNITS, ErrorSums, error_sums
+from evo.fitness.minutes import (hold_of, is_long, mean_minutes, mean_without_hold, minute_errors, minutes_note,
+                                 without_hold)
 from evo.fitness.scenario import REGIMES
 from evo.fitness.scenarios import FAULTS, SETS, check_set, scenario_set, split_set
 from evo.report.drift import heading_drift, heading_error
@@ -118,11 +123,38 @@ def say_unit_faults(estimators: dict[str, object], scenarios: list) -> None:
                       f"(scored here all the same: the truth is known)", file=sys.stderr)
 
 
+def long_figures(scenarios, estimates) -> dict[str, float]:
+    """The per-minute columns (streams that fill two minutes) and the without-hold columns
+    (streams with a calibration hold) of one estimator's estimates; {} for neither."""
+    out: dict[str, float] = {}
+    per = [minute_errors(sc.frames.t, sc.frames.angles, e, sc.geometry, hold_of(sc.spec))
+           for sc, e in zip(scenarios, estimates)]
+    if is_long(per):
+        out.update(mean_minutes(per))
+    if any(hold_of(sc.spec) > 0 for sc in scenarios):
+        out.update(mean_without_hold([without_hold(sc.frames.t, sc.frames.angles, e, sc.geometry, hold_of(sc.spec))
+                                      for sc, e in zip(scenarios, estimates)]))
+    return out
+
+
+def say_short_minutes(scenarios, what: str) -> None:
+    """One line when a long set's streams do not fill their last minute (per-minute figures
+    then cover what exists)."""
+    per = [minute_errors(sc.frames.t, sc.frames.angles, sc.frames.angles, sc.geometry, hold_of(sc.spec))
+           for sc in scenarios]
+    if is_long(per):
+        note = minutes_note(per, [sc.spec.label for sc in scenarios])
+        if note:
+            print(f"{note} ({what})")
+
+
 def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str], count: int,
-                 duration: float, objective: Objective, window: float = WINDOW_S
+                 duration: float, objective: Objective, window: float = WINDOW_S,
+                 long: dict[str, dict[str, dict[str, float]]] | None = None
                  ) -> tuple[pd.DataFrame, dict[str, dict[str, FitnessResult]], dict[str, dict[str, float]]]:
     """Score each estimator (a config or a baseline name) on each regime's scenario set; also
-    the heading drift (°/min) per regime and estimator."""
+    the heading drift (°/min) per regime and estimator, and into ``long`` (when given) per
+    regime and estimator the per-minute and without-hold figures (:func:`long_figures`)."""
     rows, results, drift = [], {}, {}
     for regime in regimes:
         fitness = Fitness(scenario_set(set_name, regime, count=count, duration=duration), objective, aligned=True)
@@ -131,6 +163,7 @@ def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str
         if note:
             print(note)
         say_unit_faults(estimators, fitness.scenarios)
+        say_short_minutes(fitness.scenarios, f"{set_name}/{regime}")
         for name, est in estimators.items():
             # What fitness.evaluate does, keeping the estimates for the drift.
             estimates = [estimate(est, sc) for sc in fitness.scenarios]
@@ -138,6 +171,8 @@ def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str
                                   window=window)
             results[regime][name] = res
             drift[regime][name] = _drift(fitness.scenarios, estimates)
+            if long is not None:
+                long.setdefault(regime, {})[name] = long_figures(fitness.scenarios, estimates)
             for q in ALL_QUANTITIES:
                 rows.append({"set": set_name, "regime": regime, "estimator": name, "quantity": q,
                              "mae": res.breakdown[f"{q}_mae"], "mse": res.breakdown[f"{q}_mse"],
@@ -146,11 +181,13 @@ def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str
 
 
 def evaluate_mocap(estimators: dict[str, object], folder: str | None,
-                   objective: Objective, set_name: str = "mocap", window: float = WINDOW_S
+                   objective: Objective, set_name: str = "mocap", window: float = WINDOW_S,
+                   long: dict[str, dict[str, dict[str, float]]] | None = None
                    ) -> tuple[pd.DataFrame, dict[str, FitnessResult], list, dict[str, dict[str, float]]]:
     """Score each estimator on every clip and arm of the mocap set (or every session of the
     logs set): one row per clip (and "pooled") per estimator and quantity; and the heading
-    drift (°/min) per clip and pooled (the clips' mean) per estimator."""
+    drift (°/min) per clip and pooled (the clips' mean) per estimator; into ``long`` (when
+    given) the per-minute and without-hold figures per clip and pooled."""
     scenarios = [spec.simulate() for spec in scenario_set(set_name, folder=folder)]
     note = _short_note(scenarios, window, "sessions" if set_name == "logs" else "clip arms")
     if note:
@@ -162,6 +199,10 @@ def evaluate_mocap(estimators: dict[str, object], folder: str | None,
         for sc, e in zip(scenarios, estimates):
             drift.setdefault(sc.spec.label, {})[name] = _drift([sc], [e])
         drift.setdefault("pooled", {})[name] = _drift(scenarios, estimates)
+        if long is not None:
+            for sc, e in zip(scenarios, estimates):
+                long.setdefault(sc.spec.label, {})[name] = long_figures([sc], [e])
+            long.setdefault("pooled", {})[name] = long_figures(scenarios, estimates)
         results[name] = score_estimates(scenarios, estimates, objective, "pooled", aligned=True, window=window)
         per = [(sc.spec.label, error_sums(sc.frames.angles, e, sc.geometry),
                 aligned_error_sums(sc.frames.angles, e, sc.geometry, sc.frames.t, window))
@@ -204,10 +245,30 @@ def _print_pairs(table: pd.DataFrame, key: str, estimators: dict[str, object],
     print(pairs.to_string())
 
 
+def print_long(figures: dict[str, dict[str, float]], estimators: dict[str, object]) -> None:
+    """The per-minute table (raw end-point MAE m, mean |heading error| deg, minute 1 from the
+    hold's end) and the without-hold figures, when the set has them (nothing otherwise)."""
+    cols = list(dict.fromkeys(k for e in estimators for k in figures.get(e, {})))
+    minutes = sorted({int(k.split("_")[1]) for k in cols if k.startswith("minute_")})
+    if minutes:
+        rows = {}
+        for e in estimators:
+            f = figures.get(e, {})
+            rows[e] = {**{f"min {k} m": f.get(f"minute_{k}_positions_mae", np.nan) for k in minutes},
+                       **{f"min {k} deg": f.get(f"minute_{k}_heading_mae", np.nan) for k in minutes}}
+        print("per minute after the calibration hold: raw end-point MAE (m) and mean |heading error| (deg)")
+        print(pd.DataFrame.from_dict(rows, orient="index").rename_axis("estimator").to_string())
+    if "no_hold_positions_mae" in cols:
+        parts = ", ".join(f"{e} {figures[e]['no_hold_positions_mae']:.4f} m / {figures[e]['no_hold_heading_mae']:.1f} deg"
+                          for e in estimators if "no_hold_positions_mae" in figures.get(e, {}))
+        print(f"without the calibration hold (raw end-point MAE / mean heading error): {parts}")
+
+
 def run_mocap(args: argparse.Namespace, estimators: dict[str, object], objective: Objective, out) -> int:
     set_name = args.scenarios
     folder = args.logs_dir if set_name == "logs" else args.mocap_dir
-    table, results, scenarios, drift = evaluate_mocap(estimators, folder, objective, set_name, args.window)
+    long: dict[str, dict[str, dict[str, float]]] = {}
+    table, results, scenarios, drift = evaluate_mocap(estimators, folder, objective, set_name, args.window, long)
     with pd.option_context("display.float_format", "{:.4f}".format, "display.width", 200,
                            "display.max_columns", 100):
         for sc in scenarios:
@@ -216,10 +277,12 @@ def run_mocap(args: argparse.Namespace, estimators: dict[str, object], objective
             _print_part(table, label, estimators, drift[label])
             scores = ", ".join(f"{e} {results[e].scenarios[label]:.4f}" for e in estimators)
             print(f"{objective.name}: {scores}")
+            print_long(long.get(label, {}), estimators)
         frames = sum(len(sc) for sc in scenarios)
         print(f"\n== {set_name} / pooled: {len(scenarios)} {'sessions' if set_name == 'logs' else 'clip arms'}, {frames} frames ==")
         _print_part(table, "pooled", estimators, drift["pooled"])
         print(f"{objective.name}: " + ", ".join(f"{e} {results[e].score:.4f}" for e in estimators))
+        print_long(long.get("pooled", {}), estimators)
     if out:
         write_table(table.set_index(["set", "regime", "estimator", "quantity"]), out)
         print(f"\nwrote {len(table)} rows to {out}")
@@ -273,16 +336,19 @@ def run(args: argparse.Namespace) -> int:
         raise ScenarioError("nothing to evaluate: give --config and/or --baseline")
     if split_set(args.scenarios)[0] in ("mocap", "logs"):  # mocap+gyro too: its clips, not per regime
         return run_mocap(args, estimators, objective, out)
+    long: dict[str, dict[str, dict[str, float]]] = {}
     table, results, drift = evaluate_all(estimators, args.scenarios, regimes, args.count, args.duration, objective,
-                                         args.window)
+                                         args.window, long)
     with pd.option_context("display.float_format", "{:.4f}".format, "display.width", 200,
                            "display.max_columns", 100):
         for regime in regimes:
-            n = len(scenario_set(args.scenarios, regime, count=args.count, duration=args.duration))
-            print(f"\n== {args.scenarios} / {regime}: {n} scenarios of {args.duration:g} s ==")
+            specs = scenario_set(args.scenarios, regime, count=args.count, duration=args.duration)
+            # heldout-long's streams have their own length (--duration does not apply)
+            print(f"\n== {args.scenarios} / {regime}: {len(specs)} scenarios of {specs[0].duration:g} s ==")
             _print_part(table, regime, estimators, drift[regime])
             scores = ", ".join(f"{e} {results[regime][e].score:.4f}" for e in estimators)
             print(f"{objective.name}: {scores}")
+            print_long(long.get(regime, {}), estimators)
     if out:
         write_table(table.set_index(["set", "regime", "estimator", "quantity"]), out)
         print(f"\nwrote {len(table)} rows to {out}")

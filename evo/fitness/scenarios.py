@@ -19,6 +19,14 @@ with every unit carrying one of :data:`FAULTS`, a MotionPlus gain or sign error 
 accelerometer of 24-27 counts per g read right or read as the SPEC's 32
 (``heldout+gyro@gyro-scale+20``, ``heldout@acc-25-nominal``); gyro faults need a ``+gyro`` set.
 The motions, noise draws and seeds are the set's; scenario names end in ``@FAULT``.
+
+"heldout-long" (issue 24 item 2, docs/model.md "Kalman with gyros") holds long held-out
+streams: :data:`LONG_DURATION` seconds each (5 minutes of motion after the ``+gyro`` set's 1-s
+calibration hold; ``duration`` does not apply), the held-out noise, one arm size per stream in
+turn (nominal, long, short), seeds from their own range. ``heldout-long+gyro`` carries the
+held-out gyro model (:data:`HELDOUT_GYRO`, whose bias walks): what shows whether a filter's
+heading stays right for minutes, not seconds. It is meant for the slow and medium regimes; the
+30-minute stream of the bench (bench/gyro_long.py) is :func:`long_spec` with another duration.
 """
 
 from __future__ import annotations
@@ -33,8 +41,14 @@ from evo.fitness.scenario import REGIMES, GyroSpec, NoiseSpec, ScenarioSpec
 
 #: Seed ranges: train [10_000, 20_000) (train-noisy: 500 above each regime's train seeds), held-out [90_000, 100_000), sweep [50_000, 60_000),
 #: mocap [70_000, 80_000) (70_000 + 2 · clip index + arm index, left 0 / right 1; the mocap
-#: seeds drive sensor noise and timing only, the motion is the clip's).
+#: seeds drive sensor noise and timing only, the motion is the clip's), heldout-long
+#: [30_000, 31_000) (30_000 + 100 · regime index + i; the bench's 30-minute stream 30_900 + i).
 TRAIN_SEED, HELDOUT_SEED, SWEEP_SEED, MOCAP_SEED = 10_000, 90_000, 50_000, 70_000
+HELDOUT_LONG_SEED = 30_000
+#: Seconds of a heldout-long stream: the 1-s calibration hold of its +gyro form, then 5 minutes.
+LONG_DURATION = 301.0
+#: The seed of the bench's 30-minute stream (bench/gyro_long.py): in heldout-long's range, above its regimes'.
+BENCH_LONG_SEED = HELDOUT_LONG_SEED + 900
 #: The noise a training scenario has: 8-bit counts and the idle jitter the thesis saw.
 TRAIN_NOISE = NoiseSpec(quantise=True, idle_noise=0.7)
 #: Held-out noise: stronger idle noise, unit zero offsets and misplaced mounts.
@@ -116,7 +130,7 @@ def split_fault(name: str) -> tuple[str, str | None]:
 #: Sets made by other scenario sources, by the module that registers each (imported on first
 #: use, so this module depends on no source package: they depend on the simulator).
 PLUGIN_SETS: dict[str, str] = {"mocap": "evo.mocap.sets", "train-live": "evo.live.sets", "logs": "evo.live.sets"}
-SETS: tuple[str, ...] = ("train", "train-noisy", "heldout", "sweep", *PLUGIN_SETS)
+SETS: tuple[str, ...] = ("train", "train-noisy", "heldout", "heldout-long", "sweep", *PLUGIN_SETS)
 #: name -> builder(regime=, count=, duration=, dt=, folder=) of the plugin sets.
 SET_BUILDERS: dict[str, Callable[..., list[Any]]] = {}
 
@@ -175,8 +189,9 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
     """The specs of a named set for one regime.
 
     Args:
-        name: "train", "train-noisy", "heldout", "sweep" or "mocap" (sweep and mocap ignore ``regime``;
-            mocap also ``count`` and ``duration``: every clip is used whole).
+        name: "train", "train-noisy", "heldout", "heldout-long", "sweep" or "mocap" (sweep and mocap
+            ignore ``regime``; mocap also ``count`` and ``duration``: every clip is used whole;
+            heldout-long ``duration``: its streams are :data:`LONG_DURATION` long).
         regime: a name in :data:`REGIMES`.
         count: scenarios per regime (train, train-noisy), or per variant (held-out), or per T (sweep).
         duration: seconds per scenario.
@@ -225,11 +240,34 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
                                           jitter=0.1, noise=HELDOUT_NOISE, geometry=geom,
                                           name=f"heldout-{regime}-{gname}-{i}"))
         return specs
+    if name == "heldout-long":
+        if count > 100:  # 100 seeds a regime: more would take the next regime's
+            raise ScenarioError(f"heldout-long holds at most 100 streams per regime, got count {count}")
+        return [long_spec(HELDOUT_LONG_SEED + 100 * regime_index(regime) + i, regime, LONG_DURATION, dt, i,
+                          f"heldout-long-{regime}-{i}") for i in range(count)]
     if name == "sweep":
         return [ScenarioSpec(seed=SWEEP_SEED + 100 * j + i, movement_time=T, duration=duration, dt=dt,
                              noise=TRAIN_NOISE, name=f"sweep-T{T:g}-{i}")
                 for j, T in enumerate(SWEEP_TIMES) for i in range(count)]
     raise ScenarioError(f"unknown scenario set {name!r}; known: {', '.join(SETS)}")
+
+
+#: The arm sizes of the held-out sets, by name (heldout-long takes them in turn).
+HELDOUT_GEOMETRIES = ("nominal", "long", "short")
+
+
+def heldout_geometry(name: str):
+    """A held-out arm size: the nominal arm, or one scaled longer or shorter."""
+    return {"nominal": DEFAULT_GEOMETRY, "long": DEFAULT_GEOMETRY.scaled(0.34, 0.30),
+            "short": DEFAULT_GEOMETRY.scaled(0.26, 0.24)}[name]
+
+
+def long_spec(seed: int, regime: str, duration: float, dt: float, index: int, name: str) -> ScenarioSpec:
+    """A long held-out stream (heldout-long, the bench's 30 minutes): the held-out noise and
+    jitter, the ``index``-th arm size of :data:`HELDOUT_GEOMETRIES` in turn."""
+    geometry = heldout_geometry(HELDOUT_GEOMETRIES[index % len(HELDOUT_GEOMETRIES)])
+    return ScenarioSpec(seed=seed, regime=regime, duration=duration, dt=dt, jitter=0.1, noise=HELDOUT_NOISE,
+                        geometry=geometry, name=name)
 
 
 def with_geometry_side(specs: list[ScenarioSpec], side: str) -> list[ScenarioSpec]:
