@@ -8,7 +8,8 @@
 Each candidate's score is the mean over the streams of its worst minute's raw end-point MAE
 (m); also printed: the mean over minutes and the mean heading error of the last minute (deg).
 The best line is marked; nothing is written. Two more grid keys scale a tuple:
-``measurement_scale`` (every accelerometer deviation) and ``gyro_scale`` (every gyro-rate one).
+``measurement_scale`` (every accelerometer deviation), ``gyro_scale`` (every gyro-rate one) and
+``process_scale`` (every joint's process deviation).
 """
 
 from __future__ import annotations
@@ -49,10 +50,12 @@ def main() -> None:
     best = None
     for values in itertools.product(*(v for _, v in axes)):
         genes = dict(zip((k for k, _ in axes), values))
-        scales = {k: genes[k] for k in ("measurement_scale", "gyro_scale") if k in genes}
+        scales = {k: genes[k] for k in ("measurement_scale", "gyro_scale", "process_scale") if k in genes}
         cfg = replace(base, **fixed, **{k: v for k, v in genes.items() if k not in scales})
         if "measurement_scale" in scales:  # every accelerometer deviation times this
             cfg = replace(cfg, measurement=tuple(v * scales["measurement_scale"] for v in cfg.measurement))
+        if "process_scale" in scales:  # every joint's process deviation times this
+            cfg = replace(cfg, process=tuple(v * scales["process_scale"] for v in cfg.process))
         if "gyro_scale" in scales:  # every gyro-rate deviation times this
             cfg = replace(cfg, gyro_measurement=tuple(v * scales["gyro_scale"] for v in cfg.gyro_measurement))
         worst, mean, last = [], [], []

@@ -24,8 +24,7 @@ from evo.fitness.fitness import Fitness, FitnessResult, Objective, score_estimat
 from evo.fitness.aligned import (ALIGNED_QUANTITIES, ALIGNED_UNITS, WINDOW_S, AlignedSums, aligned_error_sums,
                                  check_window, window_note)
 from evo.fitness.metrics import QUANTITIES, UNITS, ErrorSums, error_sums
-from evo.fitness.minutes import (hold_of, is_long, mean_minutes, mean_without_hold, minute_errors, minutes_note,
-                                 without_hold)
+from evo.fitness.minutes import hold_of, is_long, long_columns, minute_errors, minutes_note
 from evo.fitness.scenario import REGIMES
 from evo.fitness.scenarios import FAULTS, SETS, check_set, scenario_set, split_set
 from evo.report.drift import heading_drift, heading_error
@@ -123,20 +122,6 @@ def say_unit_faults(estimators: dict[str, object], scenarios: list) -> None:
                       f"(scored here all the same: the truth is known)", file=sys.stderr)
 
 
-def long_figures(scenarios, estimates) -> dict[str, float]:
-    """The per-minute columns (streams that fill two minutes) and the without-hold columns
-    (streams with a calibration hold) of one estimator's estimates; {} for neither."""
-    out: dict[str, float] = {}
-    per = [minute_errors(sc.frames.t, sc.frames.angles, e, sc.geometry, hold_of(sc.spec))
-           for sc, e in zip(scenarios, estimates)]
-    if is_long(per):
-        out.update(mean_minutes(per))
-    if any(hold_of(sc.spec) > 0 for sc in scenarios):
-        out.update(mean_without_hold([without_hold(sc.frames.t, sc.frames.angles, e, sc.geometry, hold_of(sc.spec))
-                                      for sc, e in zip(scenarios, estimates)]))
-    return out
-
-
 def say_short_minutes(scenarios, what: str) -> None:
     """One line when a long set's streams do not fill their last minute (per-minute figures
     then cover what exists)."""
@@ -154,7 +139,8 @@ def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str
                  ) -> tuple[pd.DataFrame, dict[str, dict[str, FitnessResult]], dict[str, dict[str, float]]]:
     """Score each estimator (a config or a baseline name) on each regime's scenario set; also
     the heading drift (°/min) per regime and estimator, and into ``long`` (when given) per
-    regime and estimator the per-minute and without-hold figures (:func:`long_figures`)."""
+    regime and estimator the per-minute and without-hold figures
+    (:func:`evo.fitness.minutes.long_columns`)."""
     rows, results, drift = [], {}, {}
     for regime in regimes:
         fitness = Fitness(scenario_set(set_name, regime, count=count, duration=duration), objective, aligned=True)
@@ -172,7 +158,7 @@ def evaluate_all(estimators: dict[str, object], set_name: str, regimes: list[str
             results[regime][name] = res
             drift[regime][name] = _drift(fitness.scenarios, estimates)
             if long is not None:
-                long.setdefault(regime, {})[name] = long_figures(fitness.scenarios, estimates)
+                long.setdefault(regime, {})[name] = long_columns(fitness.scenarios, estimates)
             for q in ALL_QUANTITIES:
                 rows.append({"set": set_name, "regime": regime, "estimator": name, "quantity": q,
                              "mae": res.breakdown[f"{q}_mae"], "mse": res.breakdown[f"{q}_mse"],
@@ -201,8 +187,8 @@ def evaluate_mocap(estimators: dict[str, object], folder: str | None,
         drift.setdefault("pooled", {})[name] = _drift(scenarios, estimates)
         if long is not None:
             for sc, e in zip(scenarios, estimates):
-                long.setdefault(sc.spec.label, {})[name] = long_figures([sc], [e])
-            long.setdefault("pooled", {})[name] = long_figures(scenarios, estimates)
+                long.setdefault(sc.spec.label, {})[name] = long_columns([sc], [e])
+            long.setdefault("pooled", {})[name] = long_columns(scenarios, estimates)
         results[name] = score_estimates(scenarios, estimates, objective, "pooled", aligned=True, window=window)
         per = [(sc.spec.label, error_sums(sc.frames.angles, e, sc.geometry),
                 aligned_error_sums(sc.frames.angles, e, sc.geometry, sc.frames.t, window))

@@ -10,7 +10,10 @@ estimates (a pure function of its arguments), for configs of any family and base
 
 The output is a tidy table: one row per (set, regime, contender) with the contender's kind,
 the objective's score, every metric of :attr:`evo.fitness.fitness.FitnessResult.breakdown` and
-the heading drift (:mod:`evo.report.drift`, issue 13). A contender that cannot run on a set (a
+the heading drift (:mod:`evo.report.drift`, issue 13); on streams that fill two minutes
+(heldout-long) the error per minute after the calibration hold, and on streams that start with
+a hold the raw figures without it (:func:`evo.fitness.minutes.long_columns`, issue 24; other
+sets' rows have neither). A contender that cannot run on a set (a
 config with a gyro term on a set without gyros refuses it with a ValueError naming the gyro)
 gets a row of NaN with the reason in ``note``, and the comparison goes on.
 
@@ -36,6 +39,7 @@ from evo.estimator.registry import estimate
 from evo.fitness.fitness import AGGREGATE, FitnessResult, Objective, score_estimates
 from evo.fitness.aligned import KINDS
 from evo.fitness.metrics import frame_errors, wrap_angle
+from evo.fitness.minutes import long_columns
 from evo.fitness.scenario import REGIMES, Scenario
 from evo.fitness.scenarios import scenario_set, split_set
 from evo.report.contenders import Contender
@@ -242,6 +246,7 @@ class TaskResult:
         estimates: the estimates when asked for (the distribution figures), else None.
         trace: the heading error over time of the first scenario, when asked for.
         reason: why the contender could not run (None when it ran).
+        long: the per-minute and without-hold columns (:func:`evo.fitness.minutes.long_columns`).
     """
 
     result: FitnessResult | None
@@ -249,6 +254,7 @@ class TaskResult:
     estimates: list[np.ndarray] | None = None
     trace: HeadingError | None = None
     reason: str | None = None
+    long: dict[str, float] = field(default_factory=dict)
 
 
 def _needs_gyro(exc: ValueError, scenarios: Sequence[Scenario]) -> bool:
@@ -273,7 +279,8 @@ def evaluate_task(target: Any, scenarios: Sequence[Scenario], objective: Objecti
     res = score_estimates(scenarios, est, objective, aggregate, aligned=True)
     errs = [heading_error(sc.frames.t, sc.frames.angles, e, sc.geometry) for sc, e in zip(scenarios, est)]
     return TaskResult(result=res, drift=mean_drift([heading_drift(e) for e in errs]),
-                      estimates=est if keep else None, trace=errs[0] if trace else None)
+                      estimates=est if keep else None, trace=errs[0] if trace else None,
+                      long=long_columns(scenarios, est))
 
 
 def stacked_errors(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray]) -> Errors:
@@ -293,7 +300,7 @@ def _row(set_name: str, regime: str, c: Contender, objective: Objective, task: T
             "evolved_for": c.evolved_for or "", "evolved_from": c.evolved_from or "",
             "objective": objective.name, "score": res.score if res is not None else float("nan"),
             "scenarios": len(scenarios), "frames": sum(len(s) for s in scenarios), "note": task.reason or "",
-            **(res.breakdown if res is not None else {}), **task.drift}
+            **(res.breakdown if res is not None else {}), **task.drift, **task.long}
 
 
 def _table(rows: list[dict]) -> pd.DataFrame:

@@ -1,7 +1,8 @@
 """What gyros buy, in the compare report (issue 13; SPEC §6): each contender's end-point MAE,
 raw and heading-aligned by one turn per stream (issue 24), on a scenario set without gyros and
 on its ``+gyro`` twin side by side; the heading drift (:mod:`evo.report.drift`) per set and regime; and the contenders that
-could not run somewhere, with the reason once.
+could not run somewhere, with the reason once; on long streams the error per minute after the
+calibration hold, and on streams with a hold the raw error with and without it (issue 24 item 2).
 
 Pure functions from a comparison's table to tables and Markdown text; the figure is
 :func:`evo.report.figures.plot_heading_drift`.
@@ -178,3 +179,64 @@ def unavailable_markdown(unavailable: Mapping[tuple[str, str, str], str]) -> str
         return ""
     lines = ["n/a — the contender cannot run on that set:\n"] + [f"- {x}" for x in unavailable_lines(unavailable)]
     return "\n".join(lines) + "\n"
+
+
+def _where_with(table: pd.DataFrame, column: str) -> list[tuple[str, str]]:
+    """The (set, regime) pairs, in table order, where some contender has a value of ``column``."""
+    if column not in table:
+        return []
+    t = table[table[column].notna()]
+    return list(dict.fromkeys(zip(t["set"], t["regime"])))
+
+
+def minutes_table(table: pd.DataFrame, set_name: str, regime: str) -> pd.DataFrame:
+    """Contenders down; per minute after the hold the raw end-point MAE ("min k m") and then
+    the mean |heading error| ("min k °") on one set and regime (NaN where n/a)."""
+    part = table[(table["set"] == set_name) & (table["regime"] == regime)].set_index("contender")
+    minutes = sorted({int(c.split("_")[1]) for c in table.columns
+                      if c.startswith("minute_") and c.endswith("_positions_mae") and part[c].notna().any()})
+    data = {**{f"min {k} m": part[f"minute_{k}_positions_mae"] for k in minutes},
+            **{f"min {k} °": part[f"minute_{k}_heading_mae"] for k in minutes}}
+    return pd.DataFrame(data).reindex(list(dict.fromkeys(part.index)))
+
+
+def minutes_markdown(table: pd.DataFrame) -> str:
+    """The report's "Error per minute" section ("" when no set has streams of two minutes or more)."""
+    where = _where_with(table, "minute_2_positions_mae")
+    if not where:
+        return ""
+    out = ["## Long streams: error per minute\n",
+           "Per minute after the calibration hold (minute 1 starts where the hold ends): raw end-point MAE (m) "
+           "and mean |heading error| (°), each the mean over the set/regime's streams; a mean over a whole "
+           "stream hides a heading that holds for one minute and drifts in the fifth. A minute a stream does "
+           "not fill is the part it covers (evo evaluate says which). Every number is also in compare.csv "
+           "(`minute_<k>_positions_mae`, `minute_<k>_heading_mae`). Lowest of each column in bold.\n"]
+    for s, r in where:
+        p = minutes_table(table, s, r)
+        out += [f"### {s} / {r}\n", _fmt(p, {c: 1 for c in p.columns if "°" in c}).to_markdown() + "\n"]
+    return "\n".join(out)
+
+
+def hold_table(table: pd.DataFrame) -> pd.DataFrame:
+    """Contenders down; per set/regime whose streams start with a calibration hold, the raw
+    end-point MAE (m) with the hold's frames and without them."""
+    names = list(dict.fromkeys(table["contender"]))
+    data = {}
+    for s, r in _where_with(table, "no_hold_positions_mae"):
+        data[f"{s}/{r} with hold"] = [_value(table, s, r, n, "positions_mae") for n in names]
+        data[f"{s}/{r} without"] = [_value(table, s, r, n, "no_hold_positions_mae") for n in names]
+    return pd.DataFrame(data, index=pd.Index(names, name="contender"))
+
+
+def hold_markdown(table: pd.DataFrame) -> str:
+    """The report's "With and without the calibration hold" section ("" when no set has a hold)."""
+    p = hold_table(table)
+    if p.empty:
+        return ""
+    return "\n".join([
+        "## With and without the calibration hold\n",
+        "Streams of the `+gyro` sets start with the arm held in the calibration pose, which a filter started from "
+        "that pose gets right by construction: raw end-point MAE (m) over every frame (the score tables) and over "
+        "the frames after the hold alone (compare.csv: `no_hold_positions_mae`, `no_hold_heading_mae`). "
+        "Lowest of each column in bold.\n",
+        _fmt(p, {}).to_markdown() + "\n"])

@@ -12,7 +12,7 @@ import pandas as pd
 
 from evo.fitness.aligned import KINDS, WINDOW_S
 from evo.report.compare import ID_COLUMNS, Comparison, raw_aligned_pivot, score_pivot
-from evo.report.gyros import drift_markdown, gyros_markdown, unavailable_markdown
+from evo.report.gyros import drift_markdown, gyros_markdown, hold_markdown, minutes_markdown, unavailable_markdown
 from evo.report.hypotheses import hypotheses_markdown, primary_set
 
 #: The metrics shown per regime in the report (all of them are in compare.csv).
@@ -109,6 +109,9 @@ def report_markdown(c: Comparison, figures: Mapping[str, str], command: str, dat
     gyros = gyros_markdown(t, s.sets)
     if gyros:
         out.append(gyros)
+    for section in (minutes_markdown(t), hold_markdown(t)):  # long streams; streams with a hold (issue 24)
+        if section:
+            out.append(section)
     from evo.report.figures import drift_names  # who the drift figure draws
 
     drift_set = s.drift_set
