@@ -189,3 +189,26 @@ def test_compare_gives_minutes_and_the_hold_only_where_they_apply():
                                                 sweep=False, n_jobs=1))
     assert not any(col.startswith(("minute_", "no_hold_")) for col in short.table.columns)
     assert minutes_markdown(short.table) == "" and hold_markdown(short.table) == ""
+
+
+# --- bad input -------------------------------------------------------------------------------
+
+def test_a_saturated_motionplus_rate_is_used_as_no_rate():
+    """A rate at the fast range's rail (the true rate is at least that) is left out of the
+    update exactly as a missing one; a stream without saturation is not changed."""
+    from evo.arm.gyro import FAST_RAIL, MAX_COUNT, SLOW_MAX, ZERO_COUNT, rate_from_counts
+
+    assert rate_from_counts(np.array([MAX_COUNT]), np.array([False]))[0] >= FAST_RAIL > 4 * SLOW_MAX
+    cfg = load_kalman_config(ROOT / "runs/kalman-gyro/kalman-gyro.toml")
+    sc = with_gyro(ScenarioSpec(seed=5, regime="fast", duration=6.0, noise=HELDOUT_NOISE), HELDOUT_GYRO).simulate()
+    f = sc.frames
+    est = KalmanEstimator(cfg, sc.geometry)
+    railed, gap = f.gyro.copy(), f.gyro.copy()
+    rows = (f.t > 3.0) & (f.t < 3.5)
+    railed[rows, 2, 0] = rate_from_counts(np.array([MAX_COUNT]), np.array([False]))[0]
+    railed[rows, 1, 2] = rate_from_counts(np.array([2 * ZERO_COUNT - MAX_COUNT]), np.array([False]))[0]
+    gap[rows, 2, 0] = np.nan
+    gap[rows, 1, 2] = np.nan
+    a, b = est.run(f.t, f.observed, railed), est.run(f.t, f.observed, gap)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, est.run(f.t, f.observed, f.gyro))  # the rows mattered

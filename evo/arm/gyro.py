@@ -33,6 +33,9 @@ FAST_SCALE = VALUE_SCALE / FAST_DEGREES * 180.0 / math.pi
 #: The largest rate (rad/s) the slow range reports; the fast range saturates at FAST_MAX.
 SLOW_MAX = ZERO_COUNT / SLOW_SCALE
 FAST_MAX = ZERO_COUNT / FAST_SCALE
+#: A rate (rad/s) at or past this magnitude came from a count at the fast range's rail (within
+#: half a count of 1 or 16383, about ±2259 deg/s): the true rate is at least that, not that.
+FAST_RAIL = (MAX_COUNT - ZERO_COUNT - 0.5) / FAST_SCALE
 
 
 def slow_mode(rate: np.ndarray) -> np.ndarray:

@@ -13,7 +13,9 @@ takes the stream's first ``calibration`` seconds as the arm at rest in
 :data:`~evo.arm.geometry.CALIBRATION_POSE` (the simulator's ``+gyro`` sets begin so): those
 frames give that pose, the mean of their gyro rates is each axis's zero offset (subtracted
 from every later rate), and the filter starts from the pose, with deviation
-``calibration_angle``, at the first frame after them. Everything is causal: a frame's
+``calibration_angle``, at the first frame after them. A rate at the MotionPlus's rail
+(:data:`~evo.arm.gyro.FAST_RAIL`, about ±2259 deg/s: the true rate is at least that) is used
+as no rate, that axis's row left out of the frame's update. Everything is causal: a frame's
 estimate depends only on it and earlier frames.
 """
 
@@ -24,6 +26,7 @@ from typing import Callable
 import numpy as np
 
 from evo.arm.geometry import CALIBRATION_POSE, DEFAULT_GEOMETRY, ArmGeometry
+from evo.arm.gyro import FAST_RAIL
 from evo.arm.sensor import dequantise
 from evo.estimator.config import ClimberConfig, EstimatorConfig, TermConfig
 from evo.estimator.estimator import Estimator
@@ -160,7 +163,7 @@ class KalmanEstimator:
         while k < len(t) and t[k] < self._t0 + self.config.calibration:
             out[k] = self._pose
             if gyro is not None:
-                seen = np.isfinite(gyro[k])
+                seen = np.isfinite(gyro[k]) & (np.abs(gyro[k]) < FAST_RAIL)  # a railed rate is no zero
                 self._gsum += np.where(seen, gyro[k], 0.0)
                 self._gcount += seen
             k += 1
@@ -183,6 +186,9 @@ class KalmanEstimator:
             g, has = np.zeros((len(t), 3, 3)), False
         else:
             g, has = np.ascontiguousarray(gyro[k0:] - self._goffset), True
+            railed = np.abs(gyro[k0:]) >= FAST_RAIL  # saturated: "at least this fast", not a rate
+            if railed.any():
+                g[railed] = np.nan
         if c.candidates and len(t):
             cand = self._candidates.step(float(t[0]), readings[0])[None, :] if len(t) == 1 else \
                 self._candidates.run(t, readings)
