@@ -212,3 +212,28 @@ def test_a_saturated_motionplus_rate_is_used_as_no_rate():
     a, b = est.run(f.t, f.observed, railed), est.run(f.t, f.observed, gap)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, est.run(f.t, f.observed, f.gyro))  # the rows mattered
+
+
+# --- the search space ------------------------------------------------------------------------
+
+def test_the_gyro_space_tunes_the_bias_states():
+    from evo.errors import ConfigError
+    from evo.estimator.kalman.config import KALMAN_GENES_WITH_GYRO
+    from evo.estimator.kalman.space import KalmanSpace
+
+    space = KalmanSpace.from_dict({"family": "kalman", "gyro": True, "gyro_bias": True,
+                                   "ranges": {"gyro_bias_walk": [1e-4, 1e-2]}})
+    names = space.genes.names
+    assert "gyro_bias_init" in names and "gyro_bias_walk" in names
+    genome = np.array([g.low for g in space.genes.genes])
+    cfg = space.decode(genome)
+    assert cfg.gyro and cfg.gyro_bias and cfg.gyro_bias_walk == pytest.approx(1e-4)
+    np.testing.assert_allclose(space.encode(cfg), genome)
+    assert space.to_dict()["gyro_bias"] is True and KalmanSpace.from_dict(space.to_dict()) == space
+    assert "gyro_bias_init" not in KalmanSpace(gyro=True).genes.names  # off unless asked for
+    with pytest.raises(ConfigError, match="needs gyro = true"):
+        KalmanSpace.from_dict({"family": "kalman", "gyro_bias": True})
+    with pytest.raises(ConfigError, match="unknown gene 'gyro_bias_walk'"):  # a file: named as unknown
+        KalmanSpace.from_dict({"family": "kalman", "gyro": True, "ranges": {"gyro_bias_walk": [1e-4, 1e-2]}})
+    with pytest.raises(ConfigError, match="gyro-bias genes belong"):
+        KalmanSpace(ranges=(*KALMAN_GENES_WITH_GYRO, ("gyro_bias_walk", 1e-4, 1e-2)), gyro=True)

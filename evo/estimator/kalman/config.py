@@ -336,6 +336,10 @@ KALMAN_GYRO_GENES: tuple[tuple[str, float, float], ...] = (
     *((f"gyro_{s}", 0.002, 2.0) for s in SENSORS),
     ("calibration_angle", 0.005, 1.0),
 )
+#: The gyro-bias genes (issue 24 item 2), in a space only when asked for (:class:`KalmanSpace`
+#: ``gyro_bias``): the bias states' start deviation (rad/s) and random walk (rad/s per √s).
+KALMAN_GYRO_BIAS_GENES: tuple[tuple[str, float, float], ...] = (
+    ("gyro_bias_init", 1e-4, 0.1), ("gyro_bias_walk", 1e-5, 0.01))
 #: The pull genes (issue 11), in a space only when asked for (:class:`KalmanSpace` ``pull``):
 #: the wrist's three joints, whose turn about the vertical the readings leave free.
 KALMAN_PULL_GENES: tuple[tuple[str, float, float], ...] = tuple((f"pull_a{j}", 0.01, 100.0) for j in (5, 6, 7))

@@ -13,6 +13,11 @@ structure at :func:`~evo.estimator.kalman.config.gyro_config` (gyro measurement,
 calibration start, no gyro-bias states). Without ``gyro`` the space is exactly the one
 before gyros.
 
+With gyro-bias states (``KalmanSpace(gyro=True, gyro_bias=True)``, a space file's ``gyro_bias =
+true``; issue 24 item 2): the structure has the nine gyro-bias states and their start deviation
+and random walk are genes (:data:`~evo.estimator.kalman.config.KALMAN_GYRO_BIAS_GENES`, seeded
+at the config's defaults; docs/model.md "Kalman with gyros"). It needs ``gyro``.
+
 With the hypothesis bank (``KalmanSpace(bank=True)``, a space file's ``bank = true``): the same
 genes on the structure plus :data:`BANK` (docs/model.md "Static twins and the hypothesis
 bank"); a space file without the key is the single filter, as every run before the bank.
@@ -36,6 +41,7 @@ A space file::
 
     family = "kalman"
     gyro = true         # optional (default false): the gyro genes and the gyro structure
+    gyro_bias = true    # optional (default false; needs gyro): the gyro-bias states and their genes
     bank = true         # optional (default false): the hypothesis bank
     pull = true         # optional (default false): the wrist's pull genes
     fit = true          # optional (default false): the units' fits and their genes
@@ -52,7 +58,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from evo.errors import ConfigError
-from evo.estimator.kalman.config import (FAMILY, KALMAN_GENES, KALMAN_GENES_WITH_GYRO, KALMAN_GYRO_GENES,
+from evo.estimator.kalman.config import (FAMILY, KALMAN_GENES, KALMAN_GENES_WITH_GYRO, KALMAN_GYRO_BIAS_GENES,
+                                         KALMAN_GYRO_GENES,
                                          KALMAN_FIT_GENES, KALMAN_PULL_GENES, KALMAN_READOUT_GENES, SENSORS,
                                          KalmanConfig, gyro_config)
 from evo.schema import Interval, IsBool, NumberOrRange, show
@@ -70,6 +77,7 @@ READOUT: float = 0.6
 #: The optional gene groups: the space's flag, its genes (appended to ``ranges`` when the flag
 #: is on and ``ranges`` has none of them), and the error when ``ranges`` has them and it is off.
 _OPTIONAL_GENES: tuple[tuple[str, tuple[tuple[str, float, float], ...], str], ...] = (
+    ("gyro_bias", KALMAN_GYRO_BIAS_GENES, "gyro-bias genes belong to a kalman space with gyro_bias = true"),
     ("pull", KALMAN_PULL_GENES, "pull genes belong to a kalman space with pull = true"),
     ("fit", KALMAN_FIT_GENES, "fit genes belong to a kalman space with fit = true"),
     ("readout", KALMAN_READOUT_GENES, "the read-out gene belongs to a kalman space with readout = true"),
@@ -103,6 +111,9 @@ class KalmanSpace:
         fit: every filter fits the units (``fit_offsets``, ``fit_axes``), and the fits'
             priors are genes (:data:`~evo.estimator.kalman.config.KALMAN_FIT_GENES`, appended
             to ``ranges`` unless it has them), seeded at the config's defaults.
+        gyro_bias: the structure has the gyro-bias states, and their start deviation and walk
+            are genes (:data:`~evo.estimator.kalman.config.KALMAN_GYRO_BIAS_GENES`, appended to
+            ``ranges`` unless it has them), seeded at the config's defaults; needs ``gyro``.
         readout: the hand's read-out is on, and its deviation is a gene
             (:data:`~evo.estimator.kalman.config.KALMAN_READOUT_GENES`, appended to ``ranges``
             unless it has them), seeded at :data:`READOUT`.
@@ -114,9 +125,12 @@ class KalmanSpace:
     pull: bool = False
     fit: bool = False
     readout: bool = False
+    gyro_bias: bool = False
     genes: GeneSpace = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        if self.gyro_bias and not self.gyro:
+            raise ConfigError("gyro_bias = true needs gyro = true (the bias states are the gyros')")
         gyro_names = {n for n, _, _ in KALMAN_GYRO_GENES}
         if self.gyro and tuple(self.ranges) == KALMAN_GENES:
             object.__setattr__(self, "ranges", KALMAN_GENES_WITH_GYRO)
@@ -135,6 +149,7 @@ class KalmanSpace:
     def base(self) -> KalmanConfig:
         """The config whose structure (everything but the genes) the space fixes."""
         base = gyro_config() if self.gyro else KalmanConfig()
+        base = replace(base, gyro_bias=True) if self.gyro_bias else base
         base = replace(base, **BANK) if self.bank else base
         base = replace(base, pull=PULL) if self.pull else base
         base = replace(base, fit_offsets=True, fit_axes=True) if self.fit else base
@@ -151,6 +166,7 @@ class KalmanSpace:
         fixed = replace(config, provenance=()).with_genes({n: _value(base, n) for n in self.genes.names})
         if fixed != base:
             form = "gyro form (gyro_config())" if self.gyro else "defaults"
+            form += " with gyro-bias states" if self.gyro_bias else ""
             form += " with the hypothesis bank" if self.bank else ""
             form += " with the wrist's pull (none on a1..a4)" if self.pull else ""
             form += " with the units' fits" if self.fit else ""
@@ -180,6 +196,8 @@ class KalmanSpace:
         out: dict[str, Any] = {"family": FAMILY}
         if self.gyro:
             out["gyro"] = True
+        if self.gyro_bias:
+            out["gyro_bias"] = True
         if self.bank:
             out["bank"] = True
         if self.pull:
@@ -195,20 +213,23 @@ class KalmanSpace:
     def from_dict(data: Any, source: str = "<space>") -> "KalmanSpace":
         if not isinstance(data, dict) or data.get("family") != FAMILY:
             raise ConfigError(f"{source}: family: not a kalman space")
-        unknown = set(data) - {"family", "gyro", "bank", "pull", "fit", "readout", "ranges"}
+        unknown = set(data) - {"family", "gyro", "gyro_bias", "bank", "pull", "fit", "readout", "ranges"}
         if unknown:
             raise ConfigError(f"{source}: unknown key {sorted(unknown)[0]!r} "
-                              "(known: family, gyro, bank, pull, fit, readout, ranges)")
+                              "(known: family, gyro, gyro_bias, bank, pull, fit, readout, ranges)")
         gyro, bank, pull = data.get("gyro", False), data.get("bank", False), data.get("pull", False)
-        fit, readout = data.get("fit", False), data.get("readout", False)
-        for key, value in (("gyro", gyro), ("bank", bank), ("pull", pull), ("fit", fit), ("readout", readout)):
+        fit, readout, gyro_bias = data.get("fit", False), data.get("readout", False), data.get("gyro_bias", False)
+        for key, value in (("gyro", gyro), ("gyro_bias", gyro_bias), ("bank", bank), ("pull", pull), ("fit", fit),
+                           ("readout", readout)):
             msg = IsBool.error(value)
             if msg:
                 raise ConfigError(f"{source}: {key} {msg}")
+        if gyro_bias and not gyro:
+            raise ConfigError(f"{source}: gyro_bias = true needs gyro = true (the bias states are the gyros')")
         given = data.get("ranges", {})
         if not isinstance(given, dict):
             raise ConfigError(f"{source}: [ranges] must be a table")
-        flags = {"pull": pull, "fit": fit, "readout": readout}
+        flags = {"gyro_bias": gyro_bias, "pull": pull, "fit": fit, "readout": readout}
         known = {n: (lo, hi) for n, lo, hi in (*(KALMAN_GENES_WITH_GYRO if gyro else KALMAN_GENES),
                                                *(g for key, group, _ in _OPTIONAL_GENES if flags[key]
                                                  for g in group))}
@@ -219,7 +240,7 @@ class KalmanSpace:
             if msg:
                 raise ConfigError(f"{source}: [ranges] {k} {msg}")
         return KalmanSpace(tuple((n, *(float(x) for x in given.get(n, known[n]))) for n in known), gyro=gyro,
-                           bank=bank, pull=pull, fit=fit, readout=readout)
+                           bank=bank, pull=pull, fit=fit, readout=readout, gyro_bias=gyro_bias)
 
 
 def default_space(gyro: bool = False) -> KalmanSpace:
