@@ -193,6 +193,17 @@ def test_compare_gives_minutes_and_the_hold_only_where_they_apply():
 
 # --- bad input -------------------------------------------------------------------------------
 
+def test_a_config_taking_a_hold_on_streams_without_one_is_warned():
+    r = _evaluate("--config", "runs/kalman-gyro/without-gyro.toml", "--no-baselines", "--scenarios", "heldout",
+                  "--regimes", "slow", "--count", "1", "--duration", "3")
+    assert r.returncode == 0, r.stderr
+    assert "without-gyro takes the first 1 s of each stream as the calibration hold" in r.stderr
+    assert "start moving at once: it starts from a wrong reference" in r.stderr
+    ok = _evaluate("--config", "runs/kalman-gyro/without-gyro.toml", "--no-baselines", "--scenarios", "heldout+gyro",
+                   "--regimes", "slow", "--count", "1", "--duration", "3")
+    assert ok.returncode == 0 and "wrong reference" not in ok.stderr
+
+
 def test_a_saturated_motionplus_rate_is_used_as_no_rate():
     """A rate at the fast range's rail (the true rate is at least that) is left out of the
     update exactly as a missing one; a stream without saturation is not changed."""

@@ -103,12 +103,32 @@ def _short_note(scenarios, window: float, what: str) -> str | None:
             f"each scored as one window (window_aligned = stream_aligned)")
 
 
+def say_missing_hold(estimators: dict[str, object], scenarios: list) -> None:
+    """One line on stderr per config that takes a stream's first seconds as the calibration
+    hold when the set's streams have none (they move from the first frame): its start, and
+    with gyros its zero offsets, come from a wrong reference, so its scores mean little."""
+    from evo.fitness.hold import config_hold
+
+    missing = [sc.spec.label for sc in scenarios if getattr(sc.spec, "calibration", 0.0) <= 0]
+    if not missing:
+        return
+    for name, est in estimators.items():
+        hold, pose = (0.0, False) if isinstance(est, str) else config_hold(est)
+        if hold > 0:
+            what = "the calibration pose and the gyros' zero" if pose else "the gyros' zero"
+            print(f"warning: {name} takes the first {hold:g} s of each stream as the calibration hold "
+                  f"({what}), but {len(missing)} of {len(scenarios)} streams ({missing[0]}, ...) start moving "
+                  f"at once: it starts from a wrong reference (a +gyro set's streams start with the hold)",
+                  file=sys.stderr)
+
+
 def say_unit_faults(estimators: dict[str, object], scenarios: list) -> None:
     """One line on stderr per simulated scenario that ``evo live``/``replay``/``align`` would
     refuse for a config taking a calibration hold (evo.fitness.hold): scored all the same,
     since the truth is known (the ``@FAULT`` sets measure what such a unit costs)."""
     from evo.fitness.hold import check_hold, config_hold
 
+    say_missing_hold(estimators, scenarios)
     holds = {config_hold(est) for est in estimators.values() if not isinstance(est, str)} - {(0.0, False)}
     for hold, pose in sorted(holds):
         for sc in scenarios:
@@ -175,6 +195,7 @@ def evaluate_mocap(estimators: dict[str, object], folder: str | None,
     drift (°/min) per clip and pooled (the clips' mean) per estimator; into ``long`` (when
     given) the per-minute and without-hold figures per clip and pooled."""
     scenarios = [spec.simulate() for spec in scenario_set(set_name, folder=folder)]
+    say_missing_hold(estimators, scenarios)
     note = _short_note(scenarios, window, "sessions" if set_name == "logs" else "clip arms")
     if note:
         print(note)
