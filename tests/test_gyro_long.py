@@ -140,21 +140,23 @@ def test_evaluate_prints_minutes_on_long_streams_only():
 
 def test_bias_states_take_a_bias_the_hold_did_not():
     """A 1 deg/s bias on every axis that appears after the hold (a unit warming up): the
-    filter with gyro-bias states learns it, the one without integrates it into the heading."""
-    base = load_kalman_config(ROOT / "runs/kalman-gyro/kalman-gyro.toml")
-    bias = load_kalman_config(ROOT / "runs/kalman-gyro/kalman-gyro-bias.toml")
-    assert not base.gyro_bias and bias.gyro_bias
-    for seed in (21, 22):
+    filter with gyro-bias states learns it; the same deviations without the states (and the
+    shipped kalman-gyro.toml) integrate it into the heading. Seeded 61-s streams."""
+    names = ("kalman-gyro", "kalman-gyro-bias-off", "kalman-gyro-bias")
+    base, off, bias = (load_kalman_config(ROOT / f"runs/kalman-gyro/{n}.toml") for n in names)
+    assert not base.gyro_bias and not off.gyro_bias and bias.gyro_bias
+    assert replace(bias, gyro_bias=False, provenance=()) == off.without_provenance()  # only the states differ
+    for seed in (21, 22, 23, 24):
         sc = with_gyro(ScenarioSpec(seed=seed, regime="slow", duration=61.0, noise=HELDOUT_NOISE),
                        TRAIN_GYRO).simulate()
         f = sc.frames
         g = f.gyro.copy()
         g[f.t >= 1.0] += math.radians(1.0)
         last = []
-        for cfg in (base, bias):
+        for cfg in (base, off, bias):
             est = KalmanEstimator(cfg, sc.geometry).run(f.t, f.observed, g)
             last.append(minute_errors(f.t, f.angles, est, sc.geometry, 1.0, minute=20.0).positions_mae[-1])
-        assert last[1] < 0.75 * last[0], (seed, last)
+        assert last[2] < 0.8 * last[1] and last[2] < 0.5 * last[0], (seed, last)
 
 
 # --- compare ---------------------------------------------------------------------------------
