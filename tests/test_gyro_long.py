@@ -186,6 +186,7 @@ def test_compare_gives_minutes_and_the_hold_only_where_they_apply():
     assert "heldout+gyro/slow without" in hold_markdown(c.table) and "heldout/slow" not in hold_markdown(c.table)
     report = report_markdown(c, {}, "evo compare", "today", "0")
     assert "## Long streams: error per minute" in report and "## With and without the calibration hold" in report
+    assert "heldout-long's streams" not in report
     # 60-s streams without a hold: no such column, no such section
     short = compare(contenders, CompareSettings(sets=("heldout",), regimes=("slow",), count=1, duration=4.0,
                                                 sweep=False, n_jobs=1))

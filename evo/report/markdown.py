@@ -11,6 +11,7 @@ from typing import Mapping
 import pandas as pd
 
 from evo.fitness.aligned import KINDS, WINDOW_S
+from evo.fitness.scenarios import LONG_DURATION, split_set
 from evo.report.compare import ID_COLUMNS, Comparison, raw_aligned_pivot, score_pivot
 from evo.report.gyros import drift_markdown, gyros_markdown, hold_markdown, minutes_markdown, unavailable_markdown
 from evo.report.hypotheses import hypotheses_markdown, primary_set
@@ -81,6 +82,8 @@ def report_markdown(c: Comparison, figures: Mapping[str, str], command: str, dat
         f"- objective: `{obj}` (lower is better), groups aggregated by `{s.aggregate}`",
         f"- scenario sets: {', '.join(s.sets)}; regimes: {', '.join(s.regimes)}; "
         f"{s.count} scenario(s) per regime and variant, {s.duration:g} s each at dt {s.dt:g} s"
+        + (f" (heldout-long's streams: {LONG_DURATION:g} s, whatever the duration)"
+           if any(split_set(x)[0] == "heldout-long" for x in s.sets) else "")
         + (f"; sweep: {s.sweep_count or s.count} scenario(s) per movement time" if c.sweep is not None else ""),
         f"- scoring wall time: {c.elapsed_s:.1f} s on {s.n_jobs} worker(s)",
         "- full table (every metric): [compare.csv](compare.csv), [compare.md](compare.md)"
