@@ -136,6 +136,14 @@ def test_evaluate_prints_minutes_on_long_streams_only():
     assert "per minute" not in short.stdout and "without the calibration hold" not in short.stdout
 
 
+def test_evaluate_on_heldout_long_gives_five_full_minutes():
+    r = _evaluate("--scenarios", "heldout-long+gyro", "--regimes", "medium", "--count", "1")
+    assert r.returncode == 0, r.stderr
+    assert "== heldout-long+gyro / medium: 1 scenarios of 301 s ==" in r.stdout
+    assert "min 5 m" in r.stdout and "min 6 m" not in r.stdout
+    assert "partial" not in r.stdout  # 5 minutes after the 1-s hold, every one full
+
+
 # --- bias states -----------------------------------------------------------------------------
 
 def test_bias_states_take_a_bias_the_hold_did_not():

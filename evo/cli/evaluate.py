@@ -24,7 +24,7 @@ from evo.fitness.fitness import Fitness, FitnessResult, Objective, score_estimat
 from evo.fitness.aligned import (ALIGNED_QUANTITIES, ALIGNED_UNITS, WINDOW_S, AlignedSums, aligned_error_sums,
                                  check_window, window_note)
 from evo.fitness.metrics import QUANTITIES, UNITS, ErrorSums, error_sums
-from evo.fitness.minutes import hold_of, is_long, long_columns, minute_errors, minutes_note
+from evo.fitness.minutes import hold_of, is_long, long_columns, may_be_long, minute_errors, minutes_note
 from evo.fitness.scenario import REGIMES
 from evo.fitness.scenarios import FAULTS, SETS, check_set, scenario_set, split_set
 from evo.report.drift import heading_drift, heading_error
@@ -145,6 +145,8 @@ def say_unit_faults(estimators: dict[str, object], scenarios: list) -> None:
 def say_short_minutes(scenarios, what: str) -> None:
     """One line when a long set's streams do not fill their last minute (per-minute figures
     then cover what exists)."""
+    if not may_be_long(scenarios):
+        return
     per = [minute_errors(sc.frames.t, sc.frames.angles, sc.frames.angles, sc.geometry, hold_of(sc.spec))
            for sc in scenarios]
     if is_long(per):

@@ -168,16 +168,24 @@ def without_hold(t: np.ndarray, true_angles: np.ndarray, est_angles: np.ndarray,
     return HoldFree(int(after.sum()), float(dist.mean()), float(heading.mean()))
 
 
+def may_be_long(scenarios: Sequence) -> bool:
+    """Whether some scenario's frames after its hold span nearly two minutes (a cheap test
+    before :func:`is_long`'s exact one)."""
+    return any(len(sc.frames.t) and float(sc.frames.t[-1] - sc.frames.t[0]) - hold_of(sc.spec) >= 2 * MINUTE_S - 1.0
+               for sc in scenarios)
+
+
 def long_columns(scenarios: Sequence, estimates: Sequence[np.ndarray]) -> dict[str, float]:
     """The table columns of one estimator's estimates on scenarios (anything with ``frames``,
     ``geometry`` and ``spec``): the per-minute ones (:func:`mean_minutes`) when a stream fills
     two minutes, the without-hold ones (:func:`mean_without_hold`) when a stream starts with a
     hold; {} for neither (every set of 60-s streams without a hold: its table is unchanged)."""
     out: dict[str, float] = {}
-    per = [minute_errors(sc.frames.t, sc.frames.angles, e, sc.geometry, hold_of(sc.spec))
-           for sc, e in zip(scenarios, estimates)]
-    if is_long(per):
-        out.update(mean_minutes(per))
+    if may_be_long(scenarios):  # else no stream fills two minutes: skip the work
+        per = [minute_errors(sc.frames.t, sc.frames.angles, e, sc.geometry, hold_of(sc.spec))
+               for sc, e in zip(scenarios, estimates)]
+        if is_long(per):
+            out.update(mean_minutes(per))
     if any(hold_of(sc.spec) > 0 for sc in scenarios):
         out.update(mean_without_hold([without_hold(sc.frames.t, sc.frames.angles, e, sc.geometry, hold_of(sc.spec))
                                       for sc, e in zip(scenarios, estimates)]))
