@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bench_scripts import load_bench  # tests/ is on the path (conftest)
 from evo.arm.geometry import DEFAULT_GEOMETRY
 from evo.errors import ScenarioError
 from evo.estimator.kalman import KalmanEstimator, load_kalman_config
@@ -259,3 +260,10 @@ def test_the_gyro_space_tunes_the_bias_states():
         KalmanSpace.from_dict({"family": "kalman", "gyro": True, "ranges": {"gyro_bias_walk": [1e-4, 1e-2]}})
     with pytest.raises(ConfigError, match="gyro-bias genes belong"):
         KalmanSpace(ranges=(*KALMAN_GENES_WITH_GYRO, ("gyro_bias_walk", 1e-4, 1e-2)), gyro=True)
+
+
+def test_the_bench_30_minute_stream_is_its_own():
+    spec = load_bench("gyro_long").long_stream("slow", 30)[0]
+    assert spec.duration == 30 * 60 + 1.0 and spec.calibration == 1.0 and spec.gyro == HELDOUT_GYRO
+    assert spec.seed == BENCH_LONG_SEED + 2  # slow is regime index 2
+    assert spec.seed not in {s.seed for r in REGIMES for s in scenario_set("heldout-long", r, count=100)}
