@@ -34,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_heldout_long_seeds_are_disjoint_from_every_set():
     long_seeds = {s.seed for r in REGIMES for s in scenario_set("heldout-long", r, count=100)}
     assert len(long_seeds) == 100 * len(REGIMES)  # no two streams share a seed
+    assert all(HELDOUT_LONG_SEED <= x < HELDOUT_LONG_SEED + 1000 for x in long_seeds)  # its own range
     others = set()
     for r in REGIMES:
         for name in ("train", "train-noisy", "heldout"):
