@@ -103,6 +103,14 @@ def _short_note(scenarios, window: float, what: str) -> str | None:
             f"each scored as one window (window_aligned = stream_aligned)")
 
 
+def _uses_gyro(config: object) -> bool:
+    """Whether a config needs gyro rates (a kalman ``needs_gyro``, a climber's ``uses_gyro()``)."""
+    needs = getattr(config, "needs_gyro", None)
+    if needs is None:
+        needs = getattr(config, "uses_gyro", False)
+    return bool(needs() if callable(needs) else needs)
+
+
 def say_missing_hold(estimators: dict[str, object], scenarios: list) -> None:
     """One line on stderr per config that takes a stream's first seconds as the calibration
     hold when the set's streams have none (they move from the first frame): its start, and
@@ -112,9 +120,10 @@ def say_missing_hold(estimators: dict[str, object], scenarios: list) -> None:
     missing = [sc.spec.label for sc in scenarios if getattr(sc.spec, "calibration", 0.0) <= 0]
     if not missing:
         return
+    no_gyro = any(getattr(sc.frames, "gyro", None) is None for sc in scenarios)
     for name, est in estimators.items():
         hold, pose = (0.0, False) if isinstance(est, str) else config_hold(est)
-        if hold > 0:
+        if hold > 0 and not (no_gyro and _uses_gyro(est)):  # a gyro config there is refused in its own line
             what = "the calibration pose and the gyros' zero" if pose else "the gyros' zero"
             print(f"warning: {name} takes the first {hold:g} s of each stream as the calibration hold "
                   f"({what}), but {len(missing)} of {len(scenarios)} streams ({missing[0]}, ...) start moving "
