@@ -14,8 +14,10 @@ minute's end) is kept and marked partial with the seconds it covers; a stream sh
 a minute after its hold therefore has one partial minute, and one with no frame after its
 hold has none (:func:`minutes_note` says so in one line).
 
-:func:`without_hold` is the raw and per-stream figures of the frames after the hold, the
-scores that do not count the hold's easy frames.
+:func:`without_hold` is the raw end-point MAE and mean heading error of the frames after the
+hold: the scores that do not count the hold's easy frames. :func:`long_columns` is what
+``evo evaluate`` and ``evo compare`` add to a set's figures: the per-minute columns when a
+stream fills two minutes, the without-hold ones when a stream starts with a hold, else none.
 
 Pure functions of arrays; ``evo evaluate`` and ``evo compare`` call them per scenario.
 """
