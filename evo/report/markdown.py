@@ -11,8 +11,9 @@ from typing import Mapping
 import pandas as pd
 
 from evo.fitness.aligned import KINDS, WINDOW_S
+from evo.fitness.scenarios import LONG_DURATION, split_set
 from evo.report.compare import ID_COLUMNS, Comparison, raw_aligned_pivot, score_pivot
-from evo.report.gyros import drift_markdown, gyros_markdown, unavailable_markdown
+from evo.report.gyros import drift_markdown, gyros_markdown, hold_markdown, minutes_markdown, unavailable_markdown
 from evo.report.hypotheses import hypotheses_markdown, primary_set
 
 #: The metrics shown per regime in the report (all of them are in compare.csv).
@@ -81,6 +82,8 @@ def report_markdown(c: Comparison, figures: Mapping[str, str], command: str, dat
         f"- objective: `{obj}` (lower is better), groups aggregated by `{s.aggregate}`",
         f"- scenario sets: {', '.join(s.sets)}; regimes: {', '.join(s.regimes)}; "
         f"{s.count} scenario(s) per regime and variant, {s.duration:g} s each at dt {s.dt:g} s"
+        + (f" (heldout-long's streams: {LONG_DURATION:g} s, whatever the duration)"
+           if any(split_set(x)[0] == "heldout-long" for x in s.sets) else "")
         + (f"; sweep: {s.sweep_count or s.count} scenario(s) per movement time" if c.sweep is not None else ""),
         f"- scoring wall time: {c.elapsed_s:.1f} s on {s.n_jobs} worker(s)",
         "- full table (every metric): [compare.csv](compare.csv), [compare.md](compare.md)"
@@ -109,6 +112,9 @@ def report_markdown(c: Comparison, figures: Mapping[str, str], command: str, dat
     gyros = gyros_markdown(t, s.sets)
     if gyros:
         out.append(gyros)
+    for section in (minutes_markdown(t), hold_markdown(t)):  # long streams; streams with a hold (issue 24)
+        if section:
+            out.append(section)
     from evo.report.figures import drift_names  # who the drift figure draws
 
     drift_set = s.drift_set
