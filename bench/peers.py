@@ -22,6 +22,22 @@ tool gets the same parallelism. Nobody gets the hand-set seeds. Peers (``pip ins
 - every registered evo strategy (``evo.search.registry.STRATEGIES``) with its defaults and
   its natural batch (``ga``, ``random``, ``cma``, ...); ``NAME:key=value:...`` is a variant
   with some parameters set (e.g. ``cma:margin=0``).
+- ``default``: the setup ``evo evolve`` gives a user who sets nothing (issue 28 item 1): the
+  default strategy with the hand-set seeds in its first generation and the default racing
+  (successive halving over the training scenarios, keep 0.5), on the benchmark's training
+  set. A candidate raced out counts as one evaluation and is recorded as ``inf`` (its
+  ranking key is not a score).
+
+**Held-out score** (issue 28 item 1): after each run, its best config by training score, and
+for evo's strategies the hall of fame's top ``--top`` (distinct configs, by training score),
+are scored on ``heldout/<regime>`` (``--heldout-count`` per variant x 3 arm variants x
+``--heldout-duration`` s), on the motion-capture clips (the ``mocap`` set) and on the
+``validation/<regime>`` set (``--validation`` x the training duration; seeds disjoint from
+train and held-out). The report prints the training table, then the held-out one: per
+strategy the held-out and mocap scores of the train pick (rank 1), of the *validation pick*
+(the top-k member best on validation: what ``evo evolve --validation`` makes ``evo export``
+take), and of the best of the top-k in hindsight (an oracle, for scale), with a Wilcoxon test
+of the reference against each on held-out.
 
 One run per (strategy, regime, seed) goes to the largest budget and records every score in
 evaluation order; the best at any smaller budget is read off its best-so-far curve. Every
@@ -37,6 +53,8 @@ folders (each rewrites its own file); ``--also OTHER/results.csv`` reports them 
     python bench/peers.py                                      # the full benchmark (10 seeds, hours)
     python bench/peers.py --seeds 3 --budgets 240,480 --regimes medium --out runs/peers-reduced
     python bench/peers.py --out runs/peers-reduced --report-only --reference cma
+    python bench/peers.py --seeds 3 --budgets 480 --regimes medium --out runs/peers-heldout \
+        --strategies default,niche,cma,ga,random,tpe,pycma,de --reference default
 """
 
 from __future__ import annotations
@@ -44,12 +62,13 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import json
 import math
 import sys
 import time
 import warnings
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -57,10 +76,17 @@ from evo.atomic import atomic_path, atomic_write_text
 from evo.estimator.space import ClimberSpace
 from evo.fitness.scenarios import scenario_set
 from evo.search.parallel import Evaluator
+from evo.search.racing import Racing, race
 from evo.search.registry import DEFAULT_STRATEGY, STRATEGIES
 
 PEERS = ("tpe", "optuna-cma", "pycma", "de")
-FIELDS = ("strategy", "regime", "seed", "count", "duration", "evaluations", "wall_s", "best", "scores")
+#: The default user setup: ``evo evolve`` with nothing set (hand-set seeds, default racing).
+DEFAULT = "default"
+DEFAULT_RACING = Racing("halving", 0.5)
+FIELDS = ("strategy", "regime", "seed", "count", "duration", "evaluations", "wall_s", "best", "scores",
+          "top", "validation", "heldout", "mocap")
+#: The sets a run's top configs are scored on: row fields, built by :meth:`JudgeSets.specs`.
+JUDGED = ("validation", "heldout", "mocap")
 
 
 class Budget(Exception):
@@ -73,6 +99,9 @@ class Tracker:
     def __init__(self, space: ClimberSpace, evaluator: Evaluator, budget: int) -> None:
         self.space, self.evaluator, self.budget = space, evaluator, budget
         self.scores: list[float] = []
+        self.best_genome: np.ndarray | None = None
+        self.best = math.inf
+        self.top: list[np.ndarray] = []   # evo strategies: the hall of fame at the end, best first
 
     @property
     def left(self) -> int:
@@ -82,8 +111,15 @@ class Tracker:
         """Scores of the first ``left`` genomes (the rest of a batch past the budget is not run)."""
         genomes = list(genomes)[: self.left]
         s = [r.score for r in self.evaluator.evaluate([self.space.decode(g) for g in genomes])]
-        self.scores.extend(s)
+        self.record(genomes, s)
         return s
+
+    def record(self, genomes: list[np.ndarray], scores: list[float]) -> None:
+        """Keep the scores in order and the best genome (the first of equal scores)."""
+        for g, v in zip(genomes, scores):
+            if v < self.best:
+                self.best, self.best_genome = float(v), np.asarray(g, float)
+            self.scores.append(float(v))
 
     def units(self, xs: list[np.ndarray]) -> list[float]:
         return self.genomes([self.space.genes.from_unit(np.clip(np.asarray(x, float), 0, 1)) for x in xs])
@@ -100,13 +136,41 @@ def evo_variant(name: str) -> tuple[str, dict]:
     return base, params
 
 
-def run_evo(name: str, seed: int, t: Tracker, batch: int) -> None:
+def hall_size(top: int) -> dict:
+    """The strategy's default hall of fame (10) unless ``top`` needs a larger one (the
+    results of the runs stay those of the defaults)."""
+    return {"hall_of_fame": top} if top > 10 else {}
+
+
+def run_evo(name: str, seed: int, t: Tracker, batch: int, top: int = 5) -> None:
     base, params = evo_variant(name)
-    s = STRATEGIES[base](t.space.genes, seed=seed, key=t.space.key, **params)
+    s = STRATEGIES[base](t.space.genes, seed=seed, key=t.space.key, **hall_size(top), **params)
     while t.left > 0:
         n = min(s.batch_size, t.left) if s.batch_sizes == "generation" else min(batch, t.left)
         g = s.ask(n)
         s.tell(g, t.genomes(g))
+    t.top = [np.asarray(e.genome, float) for e in s.hall.entries[:top]]
+
+
+def run_default(seed: int, t: Tracker, batch: int, top: int = 5) -> None:
+    """What ``evo evolve`` does with nothing set: the default strategy with the hand-set
+    seeds, each generation raced (successive halving) over the training scenarios as
+    :func:`evo.search.run.build_loop` races it; the budget counts every candidate asked."""
+    s = STRATEGIES[DEFAULT_STRATEGY](t.space.genes, seed=seed, key=t.space.key, seeds=t.space.seeds(),
+                                     **hall_size(top))
+    ev = t.evaluator
+    frames = ev.spec_frames()
+    labels, groups = [x.label for x in ev.specs], [x.group for x in ev.specs]
+    while t.left > 0:
+        n = min(s.batch_size, t.left) if s.batch_sizes == "generation" else min(batch, t.left)
+        g = s.ask(n)
+        configs = [t.space.decode(x) for x in g]
+        results = race(len(configs), labels, groups, frames, ev.score_tasks(configs), ev.objective, ev.aggregate,
+                       DEFAULT_RACING, s.hall.bar)
+        keys, complete = [r.score for r in results], [r.complete for r in results]
+        s.tell(g, keys, complete)
+        t.record(g, [k if c else math.inf for k, c in zip(keys, complete)])
+    t.top = [np.asarray(e.genome, float) for e in s.hall.entries[:top]]
 
 
 def run_optuna(sampler, t: Tracker, batch: int) -> None:
@@ -171,14 +235,48 @@ def run_de(seed: int, t: Tracker, batch: int) -> None:
 RUNNERS = {"tpe": run_tpe, "optuna-cma": run_optuna_cma, "pycma": run_pycma, "de": run_de}
 
 
-def run_case(name: str, seed: int, space: ClimberSpace, evaluator: Evaluator, budget: int, batch: int) -> list[float]:
-    """Every score of one search of ``budget`` evaluations, in evaluation order."""
+def search_case(name: str, seed: int, space: ClimberSpace, evaluator: Evaluator, budget: int, batch: int,
+                top: int = 5) -> Tracker:
+    """One search of ``budget`` evaluations: its scores in order, best genome and top genomes
+    (evo's strategies: the hall of fame's first ``top``; the others: the best alone)."""
     t = Tracker(space, evaluator, budget)
-    if evo_variant(name)[0] in STRATEGIES:
-        run_evo(name, seed, t, batch)
+    if name == DEFAULT:
+        run_default(seed, t, batch, top)
+    elif evo_variant(name)[0] in STRATEGIES:
+        run_evo(name, seed, t, batch, top)
     else:
         RUNNERS[name](seed, t, batch)
-    return t.scores
+    if not t.top and t.best_genome is not None:
+        t.top = [t.best_genome]
+    return t
+
+
+def run_case(name: str, seed: int, space: ClimberSpace, evaluator: Evaluator, budget: int, batch: int) -> list[float]:
+    """Every score of one search of ``budget`` evaluations, in evaluation order."""
+    return search_case(name, seed, space, evaluator, budget, batch).scores
+
+
+class JudgeSets(NamedTuple):   # not a dataclass: the tests load this script without sys.modules
+    """The sets a run's top configs are scored on (see the module docstring)."""
+
+    validation: int = 3
+    heldout_count: int = 3
+    heldout_duration: float = 60.0
+    mocap: bool = True
+
+    def specs(self, regime: str, duration: float) -> dict[str, list]:
+        out = {"validation": scenario_set("validation", regime, count=self.validation, duration=duration)
+               if self.validation else [],
+               "heldout": scenario_set("heldout", regime, count=self.heldout_count, duration=self.heldout_duration),
+               "mocap": scenario_set("mocap") if self.mocap else []}
+        return out
+
+
+def judge(space: ClimberSpace, evaluator: Evaluator, top: list[np.ndarray], sets: dict[str, list]) -> dict[str, list[float]]:
+    """Each set's scores of the ``top`` genomes (an empty set: no scores)."""
+    configs = [space.decode(g) for g in top]
+    return {k: [r.score for r in evaluator.evaluate_on(configs, specs)] if specs and configs else []
+            for k, specs in sets.items()}
 
 
 # --- results file -----------------------------------------------------------------------
@@ -193,6 +291,9 @@ def read_rows(path: Path) -> list[dict]:
     for line, r in enumerate(rows, start=2):
         try:
             r["scores"] = [float(v) for v in r["scores"].split()]
+            r["top"] = json.loads(r.get("top") or "[]")   # rows of older files have no genomes
+            for k in JUDGED:
+                r[k] = [float(v) for v in (r.get(k) or "").split()]
             case_key(r)
             if not r["scores"]:
                 raise ValueError("no scores")
@@ -206,7 +307,9 @@ def write_rows(path: Path, rows: list[dict]) -> None:
     w = csv.DictWriter(buf, FIELDS, lineterminator="\n")
     w.writeheader()
     for r in rows:
-        w.writerow({**r, "scores": " ".join(repr(float(v)) for v in r["scores"])})
+        w.writerow({**r, "scores": " ".join(repr(float(v)) for v in r["scores"]),
+                    "top": json.dumps([[float(x) for x in g] for g in r.get("top", [])]),
+                    **{k: " ".join(repr(float(v)) for v in r.get(k, [])) for k in JUDGED}})
     atomic_write_text(path, buf.getvalue())
 
 
@@ -228,8 +331,9 @@ def case_key(r: dict) -> tuple:
 
 
 def run_all(strategies: list[str], regimes: list[str], seeds: int, budget: int, count: int, duration: float,
-            n_jobs: int, batch: int, out: Path, log=print) -> list[dict]:
-    """Run every missing (strategy, regime, seed) to ``budget``; all rows of ``out/results.csv``."""
+            n_jobs: int, batch: int, out: Path, log=print, top: int = 5, judge_sets: JudgeSets | None = None) -> list[dict]:
+    """Run every missing (strategy, regime, seed) to ``budget``, then score its top configs on
+    ``judge_sets`` (None: not judged); all rows of ``out/results.csv``."""
     path = out / "results.csv"
     rows = read_rows(path)
     done = {case_key(r) for r in rows if len(r["scores"]) >= budget}
@@ -239,16 +343,20 @@ def run_all(strategies: list[str], regimes: list[str], seeds: int, budget: int, 
         todo = [(n, s) for s in range(seeds) for n in strategies if (n, regime, s, count, float(duration)) not in done]
         if not todo:
             continue
+        sets = judge_sets.specs(regime, duration) if judge_sets else {}
         with Evaluator(specs, n_jobs=n_jobs) as ev:
             for name, seed in todo:
                 t0 = time.perf_counter()
-                scores = run_case(name, seed, space, ev, budget, batch)
+                t = search_case(name, seed, space, ev, budget, batch, top)
+                wall = round(time.perf_counter() - t0, 2)   # the search alone, not the judging
+                scores = t.scores
                 row = {"strategy": name, "regime": regime, "seed": seed, "count": count, "duration": float(duration),
-                       "evaluations": len(scores), "wall_s": round(time.perf_counter() - t0, 2),
-                       "best": min(scores), "scores": scores}
+                       "evaluations": len(scores), "wall_s": wall, "best": min(scores), "scores": scores,
+                       "top": [list(map(float, g)) for g in t.top], **judge(space, ev, t.top, sets)}
                 rows = [r for r in rows if case_key(r) != case_key(row)] + [row]
                 write_rows(path, rows)
-                log(f"  {regime} seed {seed} {name}: best {min(scores):.4f} in {row['wall_s']:.0f} s")
+                held = f", held-out {row['heldout'][0]:.4f}" if row.get("heldout") else ""
+                log(f"  {regime} seed {seed} {name}: best {min(scores):.4f}{held} in {wall:.0f} s")
     return rows
 
 
@@ -286,6 +394,48 @@ def summary(rows: list[dict], strategies: list[str], regimes: list[str], budgets
     return table
 
 
+def pick(r: dict) -> int:
+    """The validation pick of a row: the index of its top config best on validation (ties:
+    the better by training score); 0 (the train pick) without validation scores."""
+    v = r.get("validation") or []
+    return int(np.argmin(v)) if len(v) == len(r.get("heldout") or []) and v else 0
+
+
+def heldout_summary(rows: list[dict], strategies: list[str], regimes: list[str], reference: str) -> list[list]:
+    """Rows of (regime, strategy, runs, train mean, held-out mean, median, q1, q3, p vs
+    reference on held-out, better, mocap mean, validation pick's held-out mean and mocap mean,
+    best held-out of the top configs in hindsight) of the runs whose top configs were judged."""
+    from scipy.stats import wilcoxon
+
+    table = []
+    for regime in regimes:
+        judged = {n: {int(r["seed"]): r for r in rows if r["strategy"] == n and r["regime"] == regime and r.get("heldout")}
+                  for n in strategies}
+        held = {n: {s: r["heldout"][0] for s, r in by.items()} for n, by in judged.items()}
+        for n in strategies:
+            by = judged[n]
+            if not by:
+                continue
+            rs = list(by.values())
+            h = np.array([r["heldout"][0] for r in rs])
+            q1, med, q3 = np.percentile(h, [25, 50, 75])
+            p, better = math.nan, ""
+            if n != reference and held.get(reference):
+                common = sorted(set(held[n]) & set(held[reference]))
+                a = np.array([held[reference][s] for s in common])
+                c = np.array([held[n][s] for s in common])
+                if len(common) and np.any(a != c):
+                    p = float(wilcoxon(a, c).pvalue)
+                    better = reference if np.median(a - c) < 0 else n
+            mean = lambda xs: float(np.mean(xs)) if len(xs) else math.nan  # noqa: E731
+            table.append([regime, n, len(rs), mean([min(r["scores"]) for r in rs]), h.mean(), med, q1, q3, p, better,
+                          mean([r["mocap"][0] for r in rs if r.get("mocap")]),
+                          mean([r["heldout"][pick(r)] for r in rs]),
+                          mean([r["mocap"][pick(r)] for r in rs if r.get("mocap")]),
+                          mean([min(r["heldout"]) for r in rs])])
+    return table
+
+
 def plot(rows: list[dict], strategies: list[str], regime: str, path: Path) -> None:
     import matplotlib
 
@@ -318,12 +468,20 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--regimes", default="fast,medium")
     p.add_argument("--budgets", default="240,1000")
     p.add_argument("--seeds", type=int, default=10, help="seeds 0 .. N-1 per strategy (default: 10)")
-    p.add_argument("--strategies", default=",".join([*STRATEGIES, *PEERS]))
+    p.add_argument("--strategies", default=",".join([DEFAULT, *STRATEGIES, *PEERS]))
     p.add_argument("--reference", default=DEFAULT_STRATEGY, help=f"tested against every other (default: {DEFAULT_STRATEGY})")
     p.add_argument("--count", type=int, default=2, help="training scenarios per regime (default: 2)")
     p.add_argument("--duration", type=float, default=20.0, help="seconds per scenario (default: 20)")
     p.add_argument("--n-jobs", type=int, default=2)
     p.add_argument("--batch", type=int, default=24, help="batch of the optuna samplers and of 'any'-batch strategies")
+    p.add_argument("--top", type=int, default=5,
+                   help="evo strategies: judge the hall of fame's first K configs (default: 5; others: their best)")
+    p.add_argument("--validation", type=int, default=3,
+                   help="validation scenarios (of --duration s) that pick among the top K (default: 3; 0: none)")
+    p.add_argument("--heldout-count", type=int, default=3, help="held-out scenarios per arm variant (default: 3)")
+    p.add_argument("--heldout-duration", type=float, default=60.0, help="seconds per held-out scenario (default: 60)")
+    p.add_argument("--no-mocap", action="store_true", help="do not score the top configs on the mocap clips")
+    p.add_argument("--no-judge", action="store_true", help="score nothing but the training set (the older benchmark)")
     p.add_argument("--out", type=Path, default=Path("runs/peers"))
     p.add_argument("--report-only", action="store_true", help="only read OUT/results.csv and report")
     p.add_argument("--also", type=Path, action="append", default=[], metavar="CSV",
@@ -342,15 +500,18 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         print(f"peers: --budgets must be integers, got {args.budgets!r}", file=sys.stderr)
         return 2
-    unknown = [s for s in strategies if evo_variant(s)[0] not in STRATEGIES and s not in PEERS]
+    unknown = [s for s in strategies if evo_variant(s)[0] not in STRATEGIES and s not in (*PEERS, DEFAULT)]
     if (unknown and not args.report_only) or not budgets or budgets[0] < 1:
-        print(f"peers: unknown strategy {unknown} (known: {', '.join([*STRATEGIES, *PEERS])}) or bad budgets",
+        print(f"peers: unknown strategy {unknown} (known: {', '.join([DEFAULT, *STRATEGIES, *PEERS])}) or bad budgets",
               file=sys.stderr)
         return 2
     from evo.errors import EvoError
     from evo.fitness.scenarios import REGIMES
 
     bad = [r for r in regimes if r not in REGIMES]
+    if args.top < 1 or args.validation < 0 or args.heldout_count < 1 or not args.heldout_duration > 0:
+        print("peers: --top and --heldout-count must be >= 1, --validation >= 0, --heldout-duration > 0", file=sys.stderr)
+        return 2
     if bad or args.seeds < 1:
         print(f"peers: --regimes must be among {', '.join(REGIMES)} (got {bad}) and --seeds >= 1", file=sys.stderr)
         return 2
@@ -361,8 +522,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if not args.report_only:
             args.out.mkdir(parents=True, exist_ok=True)
+            sets = None if args.no_judge else JudgeSets(args.validation, args.heldout_count, args.heldout_duration,
+                                                        not args.no_mocap)
             rows = run_all(strategies, regimes, args.seeds, budgets[-1], args.count, args.duration, args.n_jobs,
-                           args.batch, args.out, log=lambda m: print(m, file=sys.stderr, flush=True))
+                           args.batch, args.out, log=lambda m: print(m, file=sys.stderr, flush=True),
+                           top=args.top, judge_sets=sets)
         else:
             rows = read_rows(args.out / "results.csv")
         rows = merge_rows(rows, [read_rows(f) for f in args.also])
@@ -378,6 +542,19 @@ def main(argv: list[str] | None = None) -> int:
                     for r in table],
                    headers=["regime", "budget", "strategy", "runs", "mean", "median", "q1", "q3", "p", "better"],
                    tablefmt="github"))
+    held = heldout_summary(rows, strategies, regimes, args.reference)
+    if held:
+        print(f"\nheld-out positions_mae (m) of each run's best config by training score (rank 1) at its full budget: "
+              f"heldout/<regime> ({args.heldout_count} per arm variant x 3 x {args.heldout_duration:g} s) and the "
+              f"mocap clips; 'val pick': the top-{args.top} config best on validation ({args.validation} x "
+              f"{args.duration:g} s); 'oracle': the best held-out of the top {args.top}; Wilcoxon of "
+              f"{args.reference} against each on held-out")
+        fmt = lambda x: "" if isinstance(x, float) and math.isnan(x) else f"{x:.4f}"  # noqa: E731
+        print(tabulate([[*r[:3], *(fmt(x) for x in r[3:8]), "" if math.isnan(r[8]) else f"{r[8]:.3g}", r[9],
+                         *(fmt(x) for x in r[10:])] for r in held],
+                       headers=["regime", "strategy", "runs", "train", "held-out", "median", "q1", "q3", "p", "better",
+                                "mocap", "val pick held-out", "val pick mocap", "oracle held-out"],
+                       tablefmt="github"))
     if args.out.is_dir():
         for regime in regimes:
             plot(rows, strategies, regime, args.out / f"curves_{regime}.png")

@@ -42,6 +42,52 @@ def test_core_loop_runs_a_tiny_case_and_resumes_from_its_csv(tmp_path, monkeypat
     assert [a["scores"] for a in again] == [r["scores"] for r in rows]
 
 
+def test_top_configs_are_judged_on_heldout_mocap_and_validation_and_read_back(tmp_path):
+    """Issue 28 item 1: each run's top configs (evo: the hall of fame's first K, best first;
+    a peer: its best) are scored on held-out, mocap and validation, and the scores equal a
+    fresh scoring of the recorded genomes."""
+    from evo.fitness.scenarios import scenario_set
+    from evo.search.parallel import Evaluator
+
+    peers = load_peers()
+    sets = peers.JudgeSets(validation=1, heldout_count=1, heldout_duration=1.0, mocap=False)
+    rows = peers.run_all(["default", "de"], ["fast"], 1, 14, 2, 1.0, 1, 6, tmp_path, log=lambda m: None,
+                         top=3, judge_sets=sets)
+    by = {r["strategy"]: r for r in rows}
+    assert len(by["default"]["top"]) == 3 and len(by["de"]["top"]) == 1
+    for r in rows:
+        assert len(r["heldout"]) == len(r["validation"]) == len(r["top"]) and r["mocap"] == []
+    space = ClimberSpace()
+    with Evaluator(scenario_set("train", "fast", count=2, duration=1.0)) as ev:
+        again = peers.judge(space, ev, [np.array(g) for g in by["default"]["top"]], sets.specs("fast", 1.0))
+        train = [x.score for x in ev.evaluate([space.decode(np.array(g)) for g in by["de"]["top"]])]
+    assert again["heldout"] == by["default"]["heldout"] and again["validation"] == by["default"]["validation"]
+    assert train == [by["de"]["best"]]           # a peer's top config is its best by training score
+    back = {r["strategy"]: r for r in peers.read_rows(tmp_path / "results.csv")}
+    assert back["default"]["top"] == by["default"]["top"] and back["default"]["heldout"] == by["default"]["heldout"]
+    # the default user setup races over the 2 rungs: some of its 14 candidates are raced out (inf)
+    assert len(by["default"]["scores"]) == 14 and math.inf in by["default"]["scores"]
+    assert math.isfinite(by["default"]["best"]) and math.inf not in by["de"]["scores"]
+
+
+def test_validation_pick_and_heldout_table():
+    peers = load_peers()
+    rows = []
+    for seed in range(6):
+        rows.append({"strategy": "default", "regime": "fast", "seed": seed, "scores": [0.5], "top": [[0], [1]],
+                     "heldout": [0.40, 0.30 + seed / 1000], "validation": [0.5, 0.4], "mocap": [0.2, 0.1]})
+        rows.append({"strategy": "tpe", "regime": "fast", "seed": seed, "scores": [0.45], "top": [[0]],
+                     "heldout": [0.45], "validation": [0.6], "mocap": [0.3]})
+    assert peers.pick(rows[0]) == 1 and peers.pick(rows[1]) == 0
+    assert peers.pick({"heldout": [0.4, 0.3], "validation": []}) == 0     # no validation: the train pick
+    table = {r[1]: r for r in peers.heldout_summary(rows, ["default", "tpe"], ["fast"], "default")}
+    d, t = table["default"], table["tpe"]
+    assert d[4] == pytest.approx(0.40) and t[4] == pytest.approx(0.45)       # rank 1's held-out
+    assert d[11] == pytest.approx(0.3025) and d[12] == pytest.approx(0.1)    # the validation pick's
+    assert t[8] == pytest.approx(2 / 64) and t[9] == "default"               # default better on all 6 seeds
+    assert d[13] == pytest.approx(0.3025)                                    # the oracle: best of the top
+
+
 def test_a_seeded_peer_repeats_itself():
     pytest.importorskip("optuna")
     from evo.fitness.scenarios import scenario_set

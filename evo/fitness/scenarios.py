@@ -3,7 +3,10 @@ optimal algorithm settings", "Experimental results"; SPEC §4, §6).
 
 Training and held-out sets are disjoint by construction: their seeds come from disjoint
 ranges, and the held-out set adds variants the training set never has (other noise,
-misplaced mounts, other arm sizes). "sweep" holds fixed-T scenarios for error-against-
+misplaced mounts, other arm sizes). "validation" (issue 28 item 2) is drawn like the
+training set (its noise, the nominal arm) from a third seed range: what a run's
+``--validation`` re-scores the hall of fame on to pick what ``evo export`` takes;
+:func:`shared_seeds` names the scenarios two sets share (a run refuses any). "sweep" holds fixed-T scenarios for error-against-
 movement-time curves (thesis Appendix A). "mocap" holds one scenario per arm of every
 real motion-capture clip (.bvh) in a folder, by default the clips shipped in
 ``evo/data/mocap``; it is built by :mod:`evo.mocap.sets` (a plugin set, :data:`PLUGIN_SETS`)
@@ -32,9 +35,11 @@ from evo.errors import ScenarioError
 from evo.fitness.scenario import REGIMES, GyroSpec, NoiseSpec, ScenarioSpec
 
 #: Seed ranges: train [10_000, 20_000) (train-noisy: 500 above each regime's train seeds), held-out [90_000, 100_000), sweep [50_000, 60_000),
+#: validation [30_000, 40_000) (1000 per regime, as train),
 #: mocap [70_000, 80_000) (70_000 + 2 · clip index + arm index, left 0 / right 1; the mocap
 #: seeds drive sensor noise and timing only, the motion is the clip's).
 TRAIN_SEED, HELDOUT_SEED, SWEEP_SEED, MOCAP_SEED = 10_000, 90_000, 50_000, 70_000
+VALIDATION_SEED = 30_000
 #: The noise a training scenario has: 8-bit counts and the idle jitter the thesis saw.
 TRAIN_NOISE = NoiseSpec(quantise=True, idle_noise=0.7)
 #: Held-out noise: stronger idle noise, unit zero offsets and misplaced mounts.
@@ -116,7 +121,7 @@ def split_fault(name: str) -> tuple[str, str | None]:
 #: Sets made by other scenario sources, by the module that registers each (imported on first
 #: use, so this module depends on no source package: they depend on the simulator).
 PLUGIN_SETS: dict[str, str] = {"mocap": "evo.mocap.sets", "train-live": "evo.live.sets", "logs": "evo.live.sets"}
-SETS: tuple[str, ...] = ("train", "train-noisy", "heldout", "sweep", *PLUGIN_SETS)
+SETS: tuple[str, ...] = ("train", "train-noisy", "heldout", "sweep", "validation", *PLUGIN_SETS)
 #: name -> builder(regime=, count=, duration=, dt=, folder=) of the plugin sets.
 SET_BUILDERS: dict[str, Callable[..., list[Any]]] = {}
 
@@ -207,6 +212,10 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
         base = TRAIN_SEED + 1000 * regime_index(regime)
         return [ScenarioSpec(seed=base + i, regime=regime, duration=duration, dt=dt, noise=TRAIN_NOISE,
                              name=f"train-{regime}-{i}") for i in range(count)]
+    if name == "validation":
+        base = VALIDATION_SEED + 1000 * regime_index(regime)
+        return [ScenarioSpec(seed=base + i, regime=regime, duration=duration, dt=dt, noise=TRAIN_NOISE,
+                             name=f"validation-{regime}-{i}") for i in range(count)]
     if name == "train-noisy":
         base = TRAIN_SEED + 1000 * regime_index(regime) + 500
         return [ScenarioSpec(seed=base + i, regime=regime, duration=duration, dt=dt, jitter=0.1,
@@ -230,6 +239,15 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
                              noise=TRAIN_NOISE, name=f"sweep-T{T:g}-{i}")
                 for j, T in enumerate(SWEEP_TIMES) for i in range(count)]
     raise ScenarioError(f"unknown scenario set {name!r}; known: {', '.join(SETS)}")
+
+
+def shared_seeds(a: list[Any], b: list[Any]) -> list[tuple[str, str]]:
+    """(label in ``a``, label in ``b``) of every pair of scenarios with the same seed (the
+    same random streams, so correlated draws), in ``a``'s order; empty for disjoint sets."""
+    by: dict[int, str] = {}
+    for s in b:
+        by.setdefault(s.seed, s.label)
+    return [(s.label, by[s.seed]) for s in a if s.seed in by]
 
 
 def with_geometry_side(specs: list[ScenarioSpec], side: str) -> list[ScenarioSpec]:

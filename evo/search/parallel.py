@@ -182,6 +182,14 @@ class Evaluator:
         """The results of ``configs``, in their order."""
         return self._run(evaluate_one, [(c, self.specs, self.objective, self.aggregate) for c in configs])
 
+    def evaluate_on(self, configs: Sequence[Any], specs: Sequence[Any]) -> list[FitnessResult]:
+        """The results of ``configs`` over other scenarios (a validation or held-out set) with
+        this evaluator's objective, aggregate and workers (no second pool)."""
+        if not specs:
+            raise ConfigError("an evaluation needs at least one scenario")
+        specs = tuple(specs)
+        return self._run(evaluate_one, [(c, specs, self.objective, self.aggregate) for c in configs])
+
     def score_tasks(self, configs: Sequence[Any]) -> Any:
         """A racing scorer (:data:`evo.search.racing.ScoreTasks`) of ``configs``: each task
         (candidate, spec indices) gives that config's sums on those scenarios."""
