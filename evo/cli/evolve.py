@@ -21,7 +21,7 @@ from evo.search.settings import EXECUTION, RUN_REGIMES, RunSettings
 #: Run settings given by flags of the same name.
 RUN_FLAGS = ("estimator", "regime", "seed", "objective", "aggregate", "scenarios_count", "scenario_duration",
              "scenario_set", "logs_dir", "strategy", "generations", "time_budget", "stagnation", "n_jobs", "backend", "scheduler",
-             "racing", "racing_keep")
+             "racing", "racing_keep", "validation", "validation_every")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -72,6 +72,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                                     f"(default: halving; docs/search.md 'Racing')")
     p.add_argument("--racing-keep", type=float, metavar="F",
                    help="halving: the fraction that goes on after each rung (default: 0.5)")
+    p.add_argument("--validation", type=int, metavar="N",
+                   help="re-score the hall of fame on N validation scenarios per regime (seeds disjoint from train "
+                        "and held-out); evo export then takes the entry best on validation (default: 0, off; "
+                        "docs/search.md 'Validation')")
+    p.add_argument("--validation-every", type=int, metavar="G",
+                   help="validate the hall of fame every G generations and at the last (default: 5)")
     p.add_argument("--n-jobs", type=int, help="worker processes (default: 2)")
     p.add_argument("--backend", help=f"{', '.join(BACKENDS)} (default: loky)")
     p.add_argument("--scheduler", metavar="ADDR", help="dask scheduler address (with --backend dask; "

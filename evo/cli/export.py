@@ -1,6 +1,9 @@
 """``evo export``: write a configuration from a run's hall of fame as a file the estimator
 and the live tools load as is, with its provenance (SPEC §1: "Tuned configurations are
-exported as files that the live tools load"; docs/search.md "Export")."""
+exported as files that the live tools load"; docs/search.md "Export"). A run with
+``--validation`` exports, unless ``--rank`` is given, its validation pick (issue 28 item 2,
+:mod:`evo.search.validation`): the entry of ``validation.csv`` best on validation, checked
+against evaluations.csv as the hall of fame is."""
 
 from __future__ import annotations
 
@@ -18,7 +21,8 @@ from evo.atomic import atomic_write_text
 from evo.estimator.registry import config_from_dict, dumps_config
 from evo.outputs import output_file, run_folder
 from evo.search.folder import RunFolder
-from evo.search.verify import verified_hall
+from evo.search.validation import read_validation, validation_pick
+from evo.search.verify import check_rows_against_evaluations, verified_hall
 from evo.fitness.scenarios import split_set
 from evo.search.settings import REGIMELESS_SETS
 
@@ -32,7 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog="Example: evo export runs/slow -o runs/evolved/slow.toml",
     )
     p.add_argument("run_folder", metavar="RUN", help="a run folder written by evo evolve")
-    p.add_argument("--rank", type=int, default=1, metavar="K", help="1 = best (default: 1)")
+    p.add_argument("--rank", type=int, metavar="K",
+                   help="hall-of-fame rank by training score, 1 = best (default: 1; for a run with --validation, "
+                        "the entry best on validation)")
     p.add_argument("-o", "--output", required=True, metavar="FILE.toml", help="the config file to write")
     p.add_argument("--force", action="store_true", help="replace the config file if it exists (default: refuse)")
     p.set_defaults(run=run)
@@ -48,18 +54,29 @@ def git_commit(cwd: Path | None = None) -> str:
     return out.stdout.strip() if out.returncode == 0 else ""
 
 
-def exported_config(folder: Path, rank: int = 1) -> Any:
-    """The config of hall-of-fame rank ``rank`` of a run, with provenance."""
+def exported_config(folder: Path, rank: int | None = None) -> Any:
+    """The config of hall-of-fame rank ``rank`` of a run (None: rank 1, or for a run with
+    validation its validation pick), with provenance."""
     rf = RunFolder(folder)
     settings, rows = verified_hall(rf)  # settings, hall and evaluations checked against each other
     codec = settings.space
-    if rank < 1 or rank > len(rows):
-        raise EvoError(f"{rf.file('hall_of_fame.csv')}: rank {rank} asked, the hall of fame holds ranks 1..{len(rows)}")
-    row = rows[rank - 1]
+    source, chosen = "hall_of_fame.csv", {}
+    if rank is None and settings.validation:
+        vrows = read_validation(rf, settings.space.genes)
+        check_rows_against_evaluations(rf, settings, vrows, "validation.csv")
+        row = validation_pick(vrows)
+        rank, source = row["rank"], "validation.csv"
+        chosen = {"selected_by": "validation", "validation_score": repr(row["validation"]),
+                  "validation_scenarios": f"{settings.validation} x {settings.scenario_duration:g} s per regime"}
+    else:
+        rank = 1 if rank is None else rank
+        if rank < 1 or rank > len(rows):
+            raise EvoError(f"{rf.file('hall_of_fame.csv')}: rank {rank} asked, the hall of fame holds ranks 1..{len(rows)}")
+        row = rows[rank - 1]
     try:
         config = codec.decode(row["genome"])
     except EvoError as exc:
-        raise EvoError(f"{rf.file('hall_of_fame.csv')}: line {rank + 1}: {exc}") from None
+        raise EvoError(f"{rf.file(source)}: line {rank + 1}: {exc}") from None
     trained = settings.scenario_set if split_set(settings.scenario_set)[0] in REGIMELESS_SETS else ",".join(settings.regimes)
     provenance = {
         "family": settings.estimator,
@@ -69,6 +86,7 @@ def exported_config(folder: Path, rank: int = 1) -> Any:
         "scenarios": f"{settings.scenarios_count} x {settings.scenario_duration:g} s per regime",
         "evo_version": __version__, "git_commit": git_commit() or "unknown",
         "date": dt.datetime.now(dt.timezone.utc).replace(microsecond=0).isoformat(),
+        **chosen,
     }
     return replace(config, provenance=tuple(provenance.items()))
 
@@ -83,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
                                        f"Written by evo export.")
     config_from_dict(tomllib.loads(text), str(out))  # what we write must load as is: checked before writing
     atomic_write_text(out, text)
+    picked = (f", best on validation: {float(prov['validation_score']):.6f}"
+              if prov.get("selected_by") == "validation" else "")
     print(f"wrote {out} (run {prov['run']}, rank {prov['rank']}, generation {prov['generation']}, "
-          f"score {float(prov['score']):.6f})")
+          f"score {float(prov['score']):.6f}{picked})")
     return 0

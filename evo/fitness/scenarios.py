@@ -246,8 +246,9 @@ def shared_seeds(a: list[Any], b: list[Any]) -> list[tuple[str, str]]:
     same random streams, so correlated draws), in ``a``'s order; empty for disjoint sets."""
     by: dict[int, str] = {}
     for s in b:
-        by.setdefault(s.seed, s.label)
-    return [(s.label, by[s.seed]) for s in a if s.seed in by]
+        if getattr(s, "seed", None) is not None:   # a recorded session has no seed
+            by.setdefault(s.seed, s.label)
+    return [(s.label, by[s.seed]) for s in a if getattr(s, "seed", None) in by]
 
 
 def with_geometry_side(specs: list[ScenarioSpec], side: str) -> list[ScenarioSpec]:

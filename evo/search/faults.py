@@ -1,8 +1,9 @@
 """Fault injection for tests of run folders (docs/reliability.md): a process started with
 ``EVO_KILL_AT=<point>:<generation>`` kills itself with SIGKILL at that write point of that
 generation, as a power cut or ``kill -9`` would. Points: ``after-evaluations.csv``,
-``after-history.csv``, ``after-hall``, ``after-checkpoint``. Unset (always, outside tests), it
-does nothing.
+``after-history.csv``, ``after-hall``, ``after-checkpoint`` (:data:`POINTS`, every run), and
+``after-validation`` (a validation point of a ``--validation`` run). Unset (always, outside
+tests), it does nothing.
 """
 
 from __future__ import annotations

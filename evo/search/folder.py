@@ -13,6 +13,8 @@ A run lives in ``runs/NAME/``:
   the rungs it was scored on, its partial objective and its lower bound; a stopped genome's
   score is a ranking key and its breakdown covers the scenarios it was scored on);
 - ``hall_of_fame.csv`` (rank, score, generation, index, genes) and ``best.toml``;
+- ``validation.csv`` (``--validation`` runs only): the hall of fame at the last validation
+  point with each entry's validation score (:mod:`evo.search.validation`);
 - ``checkpoint.json``: data only (no pickle): a first line ``EVOCKPT2 <length> <sha256>``,
   then the JSON payload (strategy state with its RNG state, hall of fame, counters, the CSVs'
   byte lengths and SHA-256 up to the checkpoint, the settings' digest);
@@ -46,7 +48,7 @@ CHECKPOINT_MAGIC = "EVOCKPT2"
 HISTORY_COLUMNS: tuple[str, ...] = ("generation", "evaluations", "best", "mean", "median", "worst",
                                     "elapsed_s", "best_so_far")
 FILES: tuple[str, ...] = ("settings.toml", "history.csv", "evaluations.csv", "hall_of_fame.csv", "best.toml",
-                          "checkpoint.json", ".lock")
+                          "checkpoint.json", ".lock", "validation.csv")
 LEGACY_CHECKPOINT = "checkpoint.pkl"
 
 

@@ -30,6 +30,7 @@ from evo.search.operators.termination import any_of
 from evo.search.parallel import Evaluator
 from evo.search.racing import race
 from evo.search.settings import RunSettings, make_strategy, training_specs
+from evo.search.validation import Validation, check_disjoint, validation_specs
 
 
 @dataclass
@@ -48,6 +49,7 @@ def _groups(settings: RunSettings) -> list[str]:
 def create_run(settings: RunSettings, runs_dir: Path | str) -> Path:
     """Make ``runs_dir/NAME`` with its settings and CSV headers; refuses an existing name."""
     make_strategy(settings)  # every parameter checked before anything is made
+    check_disjoint(settings)  # a validation set sharing a seed with train or held-out: refused
     groups = _groups(settings)
     runs = Path(runs_dir)
     if runs.exists() and not runs.is_dir():
@@ -142,8 +144,16 @@ def build_loop(rf: RunFolder, settings: RunSettings, progress: bool = False,
                           settings.backend, settings.scheduler or None)
     logs = [CsvLog(rf, "evaluations.csv", evaluation_rows(_groups(settings), settings.race.on)),
             CsvLog(rf, "history.csv", history_rows)]
-    callbacks: list[Callback] = [*logs, HallOfFameFiles(rf, settings), Checkpoint(rf, settings, logs),
-                                 ProgressBar(settings.generations, settings.name, progress)]
+    callbacks: list[Callback] = [*logs, HallOfFameFiles(rf, settings)]
+    if settings.validation:
+        check_disjoint(settings)
+        val = validation_specs(settings)
+
+        def validate(genomes: list) -> list[float]:
+            return [r.score for r in evaluator.evaluate_on([codec.decode(g) for g in genomes], val)]
+        callbacks.append(Validation(rf, settings, validate))  # before the checkpoint, which holds its state
+    callbacks += [Checkpoint(rf, settings, [cb for cb in callbacks if cb.name]),
+                  ProgressBar(settings.generations, settings.name, progress)]
     if on_generation:
         callbacks.append(OnGeneration(on_generation))
 

@@ -52,10 +52,11 @@ DIGEST_BASELINE: dict[str, Any] = {
     "estimator": DEFAULT_FAMILY, "regime": "all", "scenario_set": "train", "scenarios_count": 3,
     "scenario_duration": 60.0, "dt": 0.03, "objective": "positions_mae", "aggregate": "mean",
     "strategy": "ga", "seed": 1, "seed_handset": True, "hall_of_fame": 10, "racing": "off",
-    "racing_keep": 0.5, "logs_dir": "",
+    "racing_keep": 0.5, "logs_dir": "", "validation": 0, "validation_every": 5,
 }
 #: Run settings added to run format 2 later, with the value a settings file without them means.
-ADDED_LATER: dict[str, Any] = {k: DIGEST_BASELINE[k] for k in ("racing", "racing_keep")}
+ADDED_LATER: dict[str, Any] = {k: DIGEST_BASELINE[k] for k in ("racing", "racing_keep", "validation",
+                                                                "validation_every")}
 
 RUN_CONSTRAINTS = {
     "name": Matches(r"[A-Za-z0-9][A-Za-z0-9_.-]*", "must use letters, digits, '_', '-' and '.', no '/'"),
@@ -67,6 +68,8 @@ RUN_CONSTRAINTS = {
     "seed_handset": IsBool,
     "hall_of_fame": Interval(1, 10_000, integer=True),
     **RACING_CONSTRAINTS,
+    "validation": Interval(0, 100_000, integer=True),
+    "validation_every": Interval(1, 10**9, integer=True),
     "generations": Interval(1, 10**9, integer=True),
     "time_budget": Interval(0.0, 1e12),
     "stagnation": Interval(0, 10**9, integer=True),
@@ -84,7 +87,10 @@ class RunSettings:
     halving by default, over 6 training scenarios of 30 s per regime: 3.6 times faster than
     racing off over 3 of 60 s, for an all-regime run, with a held-out score no worse;
     docs/search.md "Racing"). ``n_jobs``, ``backend`` and ``scheduler`` change only the speed, never a result; a
-    resume may change them and the stopping criteria (:data:`EXECUTION`). ``strategy_params``
+    resume may change them and the stopping criteria (:data:`EXECUTION`). ``validation``
+    (scenarios per regime, 0: off) and ``validation_every`` (generations) re-score the hall of
+    fame on a validation set that picks what ``evo export`` takes (:mod:`evo.search.validation`;
+    off by default: it changes nothing in the search). ``strategy_params``
     holds the strategy's own parameters as given (name, value) pairs; ``space`` is None for
     the family's default space.
     """
@@ -105,6 +111,8 @@ class RunSettings:
     hall_of_fame: int = 10
     racing: str = "halving"
     racing_keep: float = 0.5
+    validation: int = 0
+    validation_every: int = 5
     generations: int = 60
     time_budget: float = 0.0
     stagnation: int = 15
@@ -127,6 +135,10 @@ class RunSettings:
         if (self.scenario_set == "logs") != bool(self.logs_dir):
             raise ScenarioError("--logs-dir goes with --scenarios logs, and --scenarios logs needs --logs-dir DIR")
         check_fields({f.name: getattr(self, f.name) for f in fields(self)}, RUN_CONSTRAINTS)
+        if self.validation and self.generations < self.validation_every:
+            raise ConfigError(f"--generations {self.generations} is too small for the validation schedule "
+                              f"(--validation-every {self.validation_every}): give at least {self.validation_every} "
+                              f"generations, or a smaller --validation-every")
         if not get_family(self.estimator).searchable:
             raise ConfigError(f"estimator family {self.estimator!r} has no search space to evolve")
         if self.space is None:

@@ -28,7 +28,8 @@ from typing import Any
 from evo.errors import EvoError
 from evo.search.folder import RunFolder
 
-__all__ = ["verified_hall", "check_settings_digest", "check_hall_against_evaluations", "check_best_toml"]
+__all__ = ["verified_hall", "check_settings_digest", "check_hall_against_evaluations", "check_rows_against_evaluations",
+           "check_best_toml"]
 
 
 def check_settings_digest(rf: RunFolder, settings: Any) -> None:
@@ -43,7 +44,13 @@ def check_settings_digest(rf: RunFolder, settings: Any) -> None:
 
 def check_hall_against_evaluations(rf: RunFolder, settings: Any, rows: list[dict[str, Any]]) -> None:
     """Hall-of-fame scores sorted, and each row one of evaluations.csv's, bit for bit."""
-    path = rf.file("hall_of_fame.csv")
+    check_rows_against_evaluations(rf, settings, rows, "hall_of_fame.csv")
+
+
+def check_rows_against_evaluations(rf: RunFolder, settings: Any, rows: list[dict[str, Any]], name: str) -> None:
+    """Rows of a ranked file (``name``: hall_of_fame.csv, validation.csv) sorted by training
+    score, and each one of evaluations.csv's (generation, index, genome, score), bit for bit."""
+    path = rf.file(name)
     for line, (a, b) in enumerate(zip(rows, rows[1:]), start=3):
         if b["score"] < a["score"]:
             raise EvoError(f"{path}: line {line}: score {b['score']!r} below rank {a['rank']}'s {a['score']!r}; "

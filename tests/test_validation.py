@@ -1,0 +1,144 @@
+"""The validation set that picks what ``evo export`` takes (issue 28 item 2;
+evo/search/validation.py, evo/fitness/scenarios.py "validation", evo/cli/export.py): seeds
+disjoint from every other set, a run with validation writes its fixture's bytes plus
+validation.csv, the same for n_jobs 1 and 2 and after a SIGKILL and a resume, export takes the
+entry best on validation, and the bad input of issue 28 is one line."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from evo.cli import main
+from evo.fitness.scenario import REGIMES
+from evo.fitness.scenarios import scenario_set, shared_seeds
+from evo.search.folder import RunFolder
+from evo.search.parallel import Evaluator
+from evo.search.validation import read_validation, validation_pick, validation_specs
+
+from test_search_fixture import assert_matches_fixture, evolve
+
+VALIDATE = ("--validation", "2", "--validation-every", "2")
+
+
+def test_validation_seeds_are_disjoint_from_every_other_set():
+    for regime in REGIMES:
+        val = scenario_set("validation", regime, count=200)
+        assert all(s.name.startswith(f"validation-{regime}-") for s in val)
+        for other in ("train", "train-noisy", "heldout", "sweep", "train-live"):
+            assert not shared_seeds(val, scenario_set(other, regime, count=100)), other
+        assert not shared_seeds(val, scenario_set("mocap"))
+    # across regimes too: a regime-"all" run validates on every regime's own seeds
+    seeds = [s.seed for r in REGIMES for s in scenario_set("validation", r, count=200)]
+    assert len(set(seeds)) == len(seeds)
+
+
+def test_shared_seeds_names_both_scenarios():
+    a = scenario_set("validation", "fast", count=2)
+    b = scenario_set("train", "fast", count=20_002)
+    assert shared_seeds(a, b) == [("validation-fast-0", "train-fast-20000"), ("validation-fast-1", "train-fast-20001")]
+
+
+@pytest.fixture(scope="module")
+def validated(tmp_path_factory) -> Path:
+    runs = tmp_path_factory.mktemp("runs")
+    assert main(evolve(runs, "ga-fast", "--n-jobs", "1", *VALIDATE)) == 0
+    return runs / "ga-fast"
+
+
+def test_validation_changes_nothing_of_the_search_and_scores_the_hall(validated):
+    assert_matches_fixture(validated, "ga-fast")          # evaluations, hall, best.toml: the bytes without it
+    rf = RunFolder(validated)
+    settings = rf.settings()
+    rows = read_validation(rf, settings.space.genes)
+    hall = rf.hall_of_fame(settings.space.genes)
+    assert [(r["rank"], r["score"], r["genome"]) for r in rows] == [(h["rank"], h["score"], h["genome"]) for h in hall]
+    with Evaluator(validation_specs(settings)) as ev:
+        fresh = [r.score for r in ev.evaluate([settings.space.decode(np.array(r["genome"])) for r in rows])]
+    assert [r["validation"] for r in rows] == fresh       # each the run's objective on the validation set
+    assert [s.label for s in validation_specs(settings)] == ["validation-fast-0", "validation-fast-1"]
+
+
+def test_two_workers_write_the_same_validation_file(validated, tmp_path):
+    assert main(evolve(tmp_path, "ga-fast", "--n-jobs", "2", *VALIDATE)) == 0
+    assert (tmp_path / "ga-fast" / "validation.csv").read_bytes() == (validated / "validation.csv").read_bytes()
+
+
+@pytest.mark.parametrize("point", ["after-hall:2", "after-validation:2", "after-checkpoint:2", "after-validation:4"])
+def test_sigkill_then_resume_writes_the_same_validation_file(validated, tmp_path, point):
+    cmd = [sys.executable, "-m", "evo.cli", *evolve(tmp_path, "ga-fast", "--n-jobs", "1", *VALIDATE)]
+    proc = subprocess.run(cmd, env={**os.environ, "EVO_KILL_AT": point}, capture_output=True)
+    assert proc.returncode == -9, proc.stderr.decode()
+    folder = tmp_path / "ga-fast"
+    res = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--resume", str(folder), "--quiet"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert_matches_fixture(folder, "ga-fast")
+    assert (folder / "validation.csv").read_bytes() == (validated / "validation.csv").read_bytes()
+
+
+def test_export_takes_the_entry_best_on_validation_and_rank_still_works(validated, tmp_path, capsys):
+    from evo.estimator.registry import load_config
+
+    rf = RunFolder(validated)
+    settings = rf.settings()
+    rows = read_validation(rf, settings.space.genes)
+    best = validation_pick(rows)
+    assert best["validation"] == min(r["validation"] for r in rows)
+    assert best["rank"] != 1          # in this run the training best is not the validation best
+    assert main(["export", str(validated), "-o", str(tmp_path / "v.toml")]) == 0
+    assert "best on validation" in capsys.readouterr().out
+    config = load_config(tmp_path / "v.toml")
+    prov = dict(config.provenance)
+    assert prov["selected_by"] == "validation" and float(prov["validation_score"]) == best["validation"]
+    assert prov["rank"] == str(best["rank"]) and float(prov["score"]) == best["score"]
+    from dataclasses import replace
+    assert replace(config, provenance=()) == replace(settings.space.decode(np.array(best["genome"])), provenance=())
+    assert main(["export", str(validated), "-o", str(tmp_path / "r1.toml"), "--rank", "1"]) == 0
+    assert "selected_by" not in dict(load_config(tmp_path / "r1.toml").provenance)
+
+
+def test_export_refuses_an_edited_or_missing_validation_file(validated, tmp_path, capsys):
+    import shutil
+
+    run = tmp_path / "ga-fast"
+    shutil.copytree(validated, run)
+    text = (run / "validation.csv").read_text().splitlines(keepends=True)
+    fields = text[1].split(",")
+    fields[1] = repr(float(fields[1]) - 0.01)          # a training score that is no evaluation's
+    (run / "validation.csv").write_text("".join([text[0], ",".join(fields), *text[2:]]))
+    assert main(["export", str(run), "-o", str(tmp_path / "x.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "validation.csv: line 2" in err and "not an evaluation" in err and len(err.strip().splitlines()) == 1
+    (run / "validation.csv").unlink()
+    assert main(["export", str(run), "-o", str(tmp_path / "x.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "no validation.csv yet" in err and "--rank" in err
+    assert not (tmp_path / "x.toml").exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--scenarios-count", "20001", "--validation", "2"],
+     "1 validation scenario(s) share their seed with the training set (validation-fast-0 = train-fast-20000)"),
+    (["--validation", "60001"], "share their seed with the held-out set (validation-fast-60000 = heldout-fast-nominal-0"),
+    (["--generations", "3", "--validation", "1", "--validation-every", "5"],
+     "--generations 3 is too small for the validation schedule (--validation-every 5): give at least 5"),
+    (["--validation", "-1"], "validation"),
+])
+def test_bad_validation_settings_are_one_line_and_make_no_folder(tmp_path, capsys, args, message):
+    cmd = ["evolve", "--name", "x", "--regime", "fast", "--runs-dir", str(tmp_path), "--scenario-duration", "1",
+           "--quiet", *args]
+    assert main(cmd) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.startswith("evo evolve: error:") and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x").exists()
+
+
+def test_validation_cannot_change_on_resume(validated, capsys):
+    assert main(["evolve", "--resume", str(validated), "--validation", "3"]) == 2
+    assert "--validation cannot change on --resume" in capsys.readouterr().err
