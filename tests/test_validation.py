@@ -142,3 +142,14 @@ def test_bad_validation_settings_are_one_line_and_make_no_folder(tmp_path, capsy
 def test_validation_cannot_change_on_resume(validated, capsys):
     assert main(["evolve", "--resume", str(validated), "--validation", "3"]) == 2
     assert "--validation cannot change on --resume" in capsys.readouterr().err
+
+
+def test_a_gyro_run_validates_on_the_training_distribution_with_gyros():
+    from evo.fitness.scenarios import TRAIN_GYRO
+    from evo.search.settings import RunSettings
+
+    specs = validation_specs(RunSettings(name="g", scenario_set="train+gyro", validation=1))
+    assert [s.label for s in specs] == [f"validation-{r}-0+gyro" for r in ("fast", "medium", "slow")]
+    assert all(s.gyro == TRAIN_GYRO for s in specs)
+    assert validation_specs(RunSettings(name="off")) == []           # the default: no validation
+    assert RunSettings(name="d").digest() == RunSettings(name="d", validation=0, validation_every=5).digest()

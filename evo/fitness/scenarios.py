@@ -198,7 +198,7 @@ def scenario_set(name: str, regime: str = "all", count: int = 3, duration: float
         if base in ("logs", "train-live"):
             raise ScenarioError(f"scenario set {name!r}: live sessions carry gyros when they were "
                                 f"recorded with a MotionPlus; use {base!r}")
-        noise = TRAIN_GYRO if base in ("train", "sweep") else HELDOUT_GYRO
+        noise = TRAIN_GYRO if base in ("train", "sweep", "validation") else HELDOUT_GYRO
         return [with_gyro(s, noise) for s in scenario_set(base, regime, count, duration, dt, folder)]
     if name in PLUGIN_SETS:
         builder = SET_BUILDERS.get(name)
