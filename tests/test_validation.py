@@ -115,6 +115,13 @@ def test_export_refuses_an_edited_or_missing_validation_file(validated, tmp_path
     assert main(["export", str(run), "-o", str(tmp_path / "x.toml")]) == 2
     err = capsys.readouterr().err
     assert "validation.csv: line 2" in err and "not an evaluation" in err and len(err.strip().splitlines()) == 1
+    # a validation score edited (training score, genome intact) disagrees with the checkpoint
+    good = text[1].split(",")
+    good[2] = repr(float(good[2]) / 2)
+    (run / "validation.csv").write_text("".join([text[0], ",".join(good), *text[2:]]))
+    assert main(["export", str(run), "-o", str(tmp_path / "x.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "validation.csv: line 2: validation score" in err and "checkpoint recorded" in err
     (run / "validation.csv").unlink()
     assert main(["export", str(run), "-o", str(tmp_path / "x.toml")]) == 2
     err = capsys.readouterr().err

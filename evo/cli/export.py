@@ -21,7 +21,7 @@ from evo.atomic import atomic_write_text
 from evo.estimator.registry import config_from_dict, dumps_config
 from evo.outputs import output_file, run_folder
 from evo.search.folder import RunFolder
-from evo.search.validation import read_validation, validation_pick
+from evo.search.validation import check_against_checkpoint, read_validation, validation_pick
 from evo.search.verify import check_rows_against_evaluations, verified_hall
 from evo.fitness.scenarios import split_set
 from evo.search.settings import REGIMELESS_SETS
@@ -64,6 +64,7 @@ def exported_config(folder: Path, rank: int | None = None) -> Any:
     if rank is None and settings.validation:
         vrows = read_validation(rf, settings.space.genes)
         check_rows_against_evaluations(rf, settings, vrows, "validation.csv")
+        check_against_checkpoint(rf, settings, vrows)
         row = validation_pick(vrows)
         rank, source = row["rank"], "validation.csv"
         chosen = {"selected_by": "validation", "validation_score": repr(row["validation"]),

@@ -157,6 +157,21 @@ def read_validation(rf: RunFolder, genes: Any) -> list[dict[str, Any]]:
     return out
 
 
+def check_against_checkpoint(rf: RunFolder, settings: RunSettings, rows: list[dict[str, Any]]) -> None:
+    """Each row's validation score equal to the one the checkpoint holds for its config (when
+    it holds one: a kill between the file and the checkpoint leaves newer rows), so an edited
+    validation score is refused."""
+    if not rf.exists("checkpoint.json"):
+        return
+    state = rf.read_checkpoint().get("callbacks", {}).get("validation", {})
+    known = {k: v for k, v in state.get("scores", []) if isinstance(k, str)} if isinstance(state, dict) else {}
+    for r in rows:
+        v = known.get(settings.space.key(r["genome"]))
+        if v is not None and float(v) != r["validation"]:
+            raise EvoError(f"{rf.file(FILE)}: line {r['rank'] + 1}: validation score {r['validation']!r} is not the "
+                           f"{float(v)!r} its checkpoint recorded (an edited score?); refusing to trust it")
+
+
 def validation_pick(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The row best on validation (ties: the better training rank)."""
     return min(rows, key=lambda r: (r["validation"], r["rank"]))
