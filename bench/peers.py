@@ -449,8 +449,11 @@ def plot(rows: list[dict], strategies: list[str], regime: str, path: Path) -> No
             continue
         m = min(len(c) for c in curves)
         c = np.array([c[:m] for c in curves])
+        c[~np.isfinite(c)] = np.nan          # 'default': no candidate fully scored yet (raced out)
         x = np.arange(1, m + 1)
-        q1, med, q3 = np.percentile(c, [25, 50, 75], axis=0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # all-NaN columns before the first full score
+            q1, med, q3 = np.nanpercentile(c, [25, 50, 75], axis=0)
         (line,) = ax.plot(x, med, label=f"{n} ({len(curves)})")
         ax.fill_between(x, q1, q3, color=line.get_color(), alpha=0.15)
     ax.set_xlabel("evaluations")
