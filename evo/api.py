@@ -130,11 +130,13 @@ class EvolutionResult:
     history: pd.DataFrame = field(repr=False)
     evaluations: pd.DataFrame = field(repr=False)
 
-    def export(self, path: str | Path, rank: int = 1) -> Any:
-        """Write the hall of fame's ``rank`` as a config file with its provenance (``evo export``)."""
+    def export(self, path: str | Path, rank: int | None = None) -> Any:
+        """Write the hall of fame's ``rank`` as a config file with its provenance (``evo
+        export``; None: rank 1, or for a run with ``validation`` the entry best on it)."""
         from evo.cli import main
 
-        code = main(["export", str(self.folder), "--rank", str(rank), "-o", str(path)])
+        given = [] if rank is None else ["--rank", str(rank)]
+        code = main(["export", str(self.folder), *given, "-o", str(path)])
         if code:
             raise RuntimeError(f"evo export {self.folder} -o {path} failed (exit {code}); see the message above")
         return load_config(path)

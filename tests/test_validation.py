@@ -160,3 +160,14 @@ def test_a_gyro_run_validates_on_the_training_distribution_with_gyros():
     assert all(s.gyro == TRAIN_GYRO for s in specs)
     assert validation_specs(RunSettings(name="off")) == []           # the default: no validation
     assert RunSettings(name="d").digest() == RunSettings(name="d", validation=0, validation_every=5).digest()
+
+
+def test_the_api_exports_the_validation_pick_too(validated, tmp_path):
+    from evo.api import _result
+
+    result = _result(validated, 4, "generations")
+    prov = dict(result.export(tmp_path / "a.toml").provenance)
+    rf = RunFolder(validated)
+    assert prov["selected_by"] == "validation"
+    assert prov["rank"] == str(validation_pick(read_validation(rf, rf.settings().space.genes))["rank"])
+    assert dict(result.export(tmp_path / "b.toml", rank=1).provenance)["rank"] == "1"
