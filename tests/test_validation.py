@@ -135,7 +135,8 @@ def test_export_refuses_an_edited_or_missing_validation_file(validated, tmp_path
     (["--validation", "60001"], "share their seed with the held-out set (validation-fast-60000 = heldout-fast-nominal-0"),
     (["--generations", "3", "--validation", "1", "--validation-every", "5"],
      "--generations 3 is too small for the validation schedule (--validation-every 5): give at least 5"),
-    (["--validation", "-1"], "validation"),
+    (["--validation", "-1"], "validation must be an integer in [0, 100000], got -1"),
+    (["--validation-every", "3"], "--validation-every goes with --validation N"),
 ])
 def test_bad_validation_settings_are_one_line_and_make_no_folder(tmp_path, capsys, args, message):
     cmd = ["evolve", "--name", "x", "--regime", "fast", "--runs-dir", str(tmp_path), "--scenario-duration", "1",

@@ -103,6 +103,8 @@ def _new_settings(args: argparse.Namespace) -> RunSettings:
     given = {k: getattr(args, k) for k in RUN_FLAGS if getattr(args, k) is not None}
     if args.no_handset_seeds:
         given["seed_handset"] = False
+    if args.validation_every is not None and not args.validation:
+        raise EvoError("--validation-every goes with --validation N (the number of validation scenarios per regime)")
     family = given.get("estimator", DEFAULT_FAMILY)
     params = _given_params(args)
     cls = get_strategy(given.get("strategy", DEFAULT_STRATEGY))
