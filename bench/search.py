@@ -9,8 +9,14 @@
 
 No strategy gets the hand-set seeds here, so all three start from random points.
 
+``--estimator kalman`` times (a)/(b) on the family a long run spends its time in now: the
+Kalman filter with its hypothesis bank (the quickstart's space, ``family = "kalman"``,
+``bank = true``; issue 27 item 3), on the quickstart's scenarios (``--regime all``: one per
+regime). (c) is the climber's only (the kalman bank's quality is docs/model.md's subject).
+
     python bench/search.py                        # default: finishes in a few minutes on 2 cores
     python bench/search.py --budget 400 --seeds 3 --duration 20 --population 32
+    python bench/search.py --estimator kalman --regime all --skip-quality
 """
 
 from __future__ import annotations
@@ -22,19 +28,28 @@ import statistics
 import sys
 import time
 
+from typing import Any
+
 import numpy as np
 from scipy.optimize import differential_evolution
 from tabulate import tabulate
 
 from evo.fitness.scenarios import scenario_set
+from evo.search.settings import ALL_REGIMES
 from evo.search.ga import GeneticAlgorithm
 from evo.search.parallel import Evaluator
 from evo.search.random_search import RandomSearch
+from evo.estimator.registry import space_from_dict
 from evo.estimator.space import ClimberSpace as SearchSpace
+
+#: The quickstart's kalman space (evo/cli/quickstart.py BANK_SPACE): the bank of hypotheses.
+KALMAN_BANK = {"family": "kalman", "bank": True}
 
 
 def parse() -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--estimator", choices=("climber", "kalman"), default="climber",
+                   help="the family of (a)/(b): the climber (default) or the kalman bank (the quickstart's space)")
     p.add_argument("--regime", default="fast")
     p.add_argument("--count", type=int, default=1, help="training scenarios (default: 1)")
     p.add_argument("--duration", type=float, default=20.0, help="seconds per scenario (default: 20)")
@@ -47,7 +62,7 @@ def parse() -> argparse.Namespace:
     return p.parse_args()
 
 
-def timed_generation(space: SearchSpace, specs, genomes, n_jobs: int) -> float:
+def timed_generation(space: Any, specs, genomes, n_jobs: int) -> float:
     configs = [space.decode(g) for g in genomes]
     with Evaluator(specs, n_jobs=n_jobs) as ev:
         ev.evaluate(configs[: max(n_jobs, 2)])  # warm the workers: start-up, numba cache, scenario cache
@@ -95,15 +110,19 @@ def run_de(space: SearchSpace, fit: Budgeted, seed: int) -> float:
 
 def main() -> int:
     args = parse()
-    space = SearchSpace(halvings=args.halvings)
-    specs = scenario_set("train", args.regime, count=args.count, duration=args.duration)
+    climber = SearchSpace(halvings=args.halvings)
+    space = climber if args.estimator == "climber" else space_from_dict(KALMAN_BANK, "<bench>")
+    regimes = ALL_REGIMES if args.regime == "all" else (args.regime,)
+    specs = [s for r in regimes for s in scenario_set("train", r, count=args.count, duration=args.duration)]
     frames = sum(len(s.simulate()) for s in specs)
+    family = f"climber, halvings {args.halvings}" if args.estimator == "climber" else "kalman bank"
     print(f"fitness: {len(specs)} x {args.duration:g} s {args.regime} training scenarios ({frames} frames), "
-          f"halvings {args.halvings}; {space.genes.dim} genes; cores: {os.cpu_count()}; "
+          f"{family}; {space.genes.dim} genes; cores: {os.cpu_count()}; "
           f"load average {os.getloadavg()[0]:.2f}")
     genomes = space.genes.sample(args.population, np.random.default_rng(0))
     t1 = timed_generation(space, specs, genomes, 1)
     t2 = timed_generation(space, specs, genomes, 2)
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
     rows = [["1 worker", f"{t1:.2f}", f"{args.population / t1:.2f}", f"{args.population * frames / t1:,.0f}", "1.00"],
             ["2 workers (loky)", f"{t2:.2f}", f"{args.population / t2:.2f}", f"{args.population * frames / t2:,.0f}",
              f"{t1 / t2:.2f}"]]
@@ -111,6 +130,7 @@ def main() -> int:
     print(tabulate(rows, headers=["", "wall s", "evals/s", "frames/s", "speed-up"], tablefmt="github"))
     if args.skip_quality:
         return 0
+    space = climber
     print(f"\n(c) best positions_mae after {args.budget} evaluations "
           f"({args.seeds} seeds, {args.n_jobs} workers)")
     results: dict[str, list[float]] = {"GA": [], "random search": [], "differential evolution": []}

@@ -1,0 +1,90 @@
+"""A kalman-bank evolution scaled out on a real dask cluster (issue 27 item 4; docs/cluster.md):
+``evo evolve --estimator kalman --space <bank space> --backend dask --scheduler ADDRESS`` on a
+``LocalCluster(n_workers=2, processes=True, threads_per_worker=1)`` writes the bytes of the
+same run on two loky workers, and still does when one of the cluster's worker processes is
+killed in the middle of the run (the scheduler runs its tasks again elsewhere; every task is a
+pure function, evo/search/parallel.py)."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from evo.cli import main
+from evo.cli.quickstart import BANK_SPACE
+from test_search_fixture import without_time  # tests/ is on the path (conftest)
+
+SAME = ("evaluations.csv", "hall_of_fame.csv", "best.toml")
+
+
+def _evolve(runs: Path, space: Path, *extra: str) -> list[str]:
+    """A tiny run of the quickstart's family: the kalman bank over all three regimes."""
+    return ["evolve", "--name", "k", "--estimator", "kalman", "--space", str(space), "--regime", "all",
+            "--generations", "3", "--population", "6", "--seed", "2", "--scenarios-count", "1",
+            "--scenario-duration", "3", "--runs-dir", str(runs), "--quiet", *extra]
+
+
+def _assert_same_run(a: Path, b: Path) -> None:
+    for f in SAME:
+        assert (a / f).read_bytes() == (b / f).read_bytes(), f
+    assert without_time(a / "history.csv") == without_time(b / "history.csv")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                  dashboard_address=None) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def loky_run(tmp_path_factory):
+    """The reference: the same run on two loky workers."""
+    root = tmp_path_factory.mktemp("loky")
+    space = root / "space.toml"
+    space.write_text(BANK_SPACE)
+    assert main(_evolve(root, space, "--n-jobs", "2")) == 0
+    return root / "k", space
+
+
+def test_a_kalman_bank_run_on_a_dask_cluster_is_byte_identical_to_loky(tmp_path, cluster, loky_run):
+    ref, space = loky_run
+    assert main(_evolve(tmp_path, space, "--backend", "dask", "--scheduler", cluster.scheduler_address)) == 0
+    _assert_same_run(tmp_path / "k", ref)
+    assert "kalman" in (tmp_path / "k" / "best.toml").read_text()
+
+
+def test_a_worker_killed_mid_run_changes_no_byte(tmp_path, cluster, loky_run):
+    """The worker process running a task exits (os._exit, as a machine that drops out): its
+    nanny starts a new one, the scheduler gives the lost task to a live worker, and the run
+    finishes with the same bytes."""
+    from distributed import Client
+
+    ref, space = loky_run
+    killed: list[str] = []
+
+    def kill_a_busy_worker() -> None:
+        with Client(cluster.scheduler_address, timeout="20s") as client:
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline:
+                busy = [w for w, tasks in client.processing().items() if tasks]
+                if busy:
+                    try:
+                        client.run(os._exit, 1, workers=[busy[0]])
+                    except Exception:  # the worker dies before it can answer
+                        pass
+                    killed.append(busy[0])
+                    return
+                time.sleep(0.02)
+
+    killer = threading.Thread(target=kill_a_busy_worker, daemon=True)
+    killer.start()
+    assert main(_evolve(tmp_path, space, "--backend", "dask", "--scheduler", cluster.scheduler_address)) == 0
+    killer.join(timeout=60)
+    assert killed, "no worker was killed during the run"
+    _assert_same_run(tmp_path / "k", ref)
