@@ -3,7 +3,8 @@
 ``LocalCluster(n_workers=2, processes=True, threads_per_worker=1)`` writes the bytes of the
 same run on two loky workers, and still does when one of the cluster's worker processes is
 killed in the middle of the run (the scheduler runs its tasks again elsewhere; every task is a
-pure function, evo/search/parallel.py)."""
+pure function, evo/search/parallel.py); a task the scheduler gives up on stops the run with
+one line, and ``--resume`` finishes it with the same bytes."""
 
 from __future__ import annotations
 
@@ -63,28 +64,57 @@ def test_a_worker_killed_mid_run_changes_no_byte(tmp_path, cluster, loky_run):
     """The worker process running a task exits (os._exit, as a machine that drops out): its
     nanny starts a new one, the scheduler gives the lost task to a live worker, and the run
     finishes with the same bytes."""
-    from distributed import Client
-
     ref, space = loky_run
     killed: list[str] = []
-
-    def kill_a_busy_worker() -> None:
-        with Client(cluster.scheduler_address, timeout="20s") as client:
-            deadline = time.monotonic() + 60
-            while time.monotonic() < deadline:
-                busy = [w for w, tasks in client.processing().items() if tasks]
-                if busy:
-                    try:
-                        client.run(os._exit, 1, workers=[busy[0]])
-                    except Exception:  # the worker dies before it can answer
-                        pass
-                    killed.append(busy[0])
-                    return
-                time.sleep(0.02)
-
-    killer = threading.Thread(target=kill_a_busy_worker, daemon=True)
+    killer = threading.Thread(target=_kill_a_busy_worker, args=(cluster.scheduler_address, killed), daemon=True)
     killer.start()
     assert main(_evolve(tmp_path, space, "--backend", "dask", "--scheduler", cluster.scheduler_address)) == 0
     killer.join(timeout=60)
     assert killed, "no worker was killed during the run"
+    _assert_same_run(tmp_path / "k", ref)
+
+
+def _kill_a_busy_worker(address: str, killed: list[str], after: Path | None = None) -> None:
+    """Exit the first worker seen running a task (within 60 s; once ``after`` exists, if given)."""
+    from distributed import Client
+
+    with Client(address, timeout="20s") as client:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if after is not None and not after.exists():
+                time.sleep(0.02)
+                continue
+            busy = [w for w, tasks in client.processing().items() if tasks]
+            if busy:
+                try:
+                    client.run(os._exit, 1, workers=[busy[0]])
+                except Exception:  # the worker dies before it can answer
+                    pass
+                killed.append(busy[0])
+                return
+            time.sleep(0.02)
+
+
+def test_a_task_the_cluster_gives_up_on_is_one_line_and_the_run_resumes_exactly(tmp_path, loky_run, capsys):
+    """With ``allowed-failures = 0`` a worker's death fails its task (KilledWorker): evolve,
+    killed after its first checkpoint, stops with one line (not a hang, as joblib's dask
+    backend would), and ``--resume`` on the same cluster finishes the run with loky's bytes."""
+    import dask
+    from distributed import LocalCluster
+
+    ref, space = loky_run
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as strict:
+        killed: list[str] = []
+        after_first = tmp_path / "k" / "checkpoint.json"   # a run that fails before it leaves no folder
+        killer = threading.Thread(target=_kill_a_busy_worker, args=(strict.scheduler_address, killed, after_first),
+                                  daemon=True)
+        killer.start()
+        assert main(_evolve(tmp_path, space, "--backend", "dask", "--scheduler", strict.scheduler_address)) == 2
+        killer.join(timeout=60)
+        assert killed
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("evo evolve: error: ") and "gave up" in err[0], err
+        assert main(["evolve", "--resume", str(tmp_path / "k"), "--backend", "dask",
+                     "--scheduler", strict.scheduler_address, "--quiet"]) == 0
     _assert_same_run(tmp_path / "k", ref)

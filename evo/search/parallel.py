@@ -19,11 +19,12 @@ Backends:
   and compiled kernels) are reused across generations.
 - ``"dask"``: a ``distributed.Client`` on ``scheduler`` (an address such as
   ``tcp://host:8786``), or on a ``LocalCluster(n_workers=n_jobs, threads_per_worker=1,
-  processes=True)`` when none is given, and joblib's dask backend. Following the dask-ml
-  guide (https://ml.dask.org/joblib.html: "create a Client, and wrap your code with
-  joblib.parallel_backend('dask')") with joblib's newer ``parallel_config(backend="dask")``;
-  ``joblib.Parallel`` picks the active backend up when it is constructed, so the
-  ``Parallel`` object is built inside that context.
+  processes=True)`` when none is given; each call is one future (``client.map``, keys not
+  derived from the arguments: ``pure=False``) and ``client.gather`` returns them in order.
+  Not joblib's dask backend: its ``Parallel`` call waits forever when a task fails on the
+  scheduler's side (``KilledWorker``, after the workers running it died
+  ``distributed.scheduler.allowed-failures`` + 1 times; joblib 1.6, distributed 2026.11),
+  where ``gather`` raises, which :class:`WorkerLost` says in one line (docs/cluster.md).
 
 Results come back in submission order on every backend (``return_as="list"``).
 """
@@ -36,7 +37,7 @@ import threading
 import time
 from typing import Any, Sequence
 
-from evo.errors import ConfigError
+from evo.errors import ConfigError, EvoError
 from evo.schema import Interval, OneOf, check_fields
 from evo.estimator.registry import estimate
 from evo.fitness.fitness import AGGREGATE, FitnessResult, Objective, ScenarioSums, scenario_sums, score
@@ -45,6 +46,11 @@ from evo.fitness.scenario import Scenario
 BACKENDS: tuple[str, ...] = ("loky", "multiprocessing", "threading", "dask")
 EVALUATOR_CONSTRAINTS = {"aggregate": AGGREGATE, "backend": OneOf(BACKENDS),
                          "n_jobs": Interval(1, 4096, integer=True)}
+
+class WorkerLost(EvoError):
+    """A dask task whose workers kept dying (the scheduler gave up on it); the run stops at
+    its last checkpoint, from which ``evo evolve --resume`` continues."""
+
 
 #: Per-process scenario cache: (spec.key(), label) -> Scenario.
 _SCENARIOS: dict[tuple[str, str], Scenario] = {}
@@ -130,7 +136,7 @@ class Evaluator:
         return self.n_jobs == 1 and self.backend != "dask"
 
     def __enter__(self) -> "Evaluator":
-        from joblib import Parallel, parallel_config
+        from joblib import Parallel
 
         stack = contextlib.ExitStack()
         try:
@@ -148,8 +154,6 @@ class Evaluator:
                     cluster = stack.enter_context(LocalCluster(n_workers=self.n_jobs, threads_per_worker=1,
                                                                processes=True, dashboard_address=None))
                     self.client = stack.enter_context(Client(cluster))
-                stack.enter_context(parallel_config(backend="dask"))
-                self._parallel = stack.enter_context(Parallel(n_jobs=-1, return_as="list"))
             elif not self.in_process:
                 # batch_size=1: evaluations differ in cost by several times, and joblib's
                 # automatic batching would leave one worker idle at the end of a generation.
@@ -170,6 +174,8 @@ class Evaluator:
         """``fn(*args)`` for each call, in order: here, or on the workers."""
         if self.in_process:
             return [fn(*args) for args in calls]
+        if self.client is not None:
+            return self._run_dask(fn, calls)
         if self._parallel is None:
             raise RuntimeError("use the Evaluator as a context manager ('with Evaluator(...) as ev:')")
         from joblib import delayed
@@ -177,6 +183,24 @@ class Evaluator:
         # loky and multiprocessing workers are this process's children: they watch it.
         in_worker = self.backend in ("loky", "multiprocessing")
         return self._parallel(delayed(fn)(*args, in_worker) for args in calls)
+
+    def _run_dask(self, fn: Any, calls: Sequence[tuple[Any, ...]]) -> list[Any]:
+        """``fn(*args)`` for each call as one dask future each, gathered in order."""
+        from distributed import KilledWorker
+
+        if not calls:
+            return []
+        columns = [list(c) for c in zip(*calls)]
+        # dask workers are not this process's children (in_worker=False: nothing to watch).
+        futures = self.client.map(fn, *columns, [False] * len(calls), pure=False)
+        try:
+            return self.client.gather(futures)
+        except KilledWorker as exc:
+            raise WorkerLost(f"the dask cluster gave up on an evaluation: the workers running it died "
+                             f"({' '.join(str(exc).split())}); the run stopped at its last checkpoint "
+                             f"(evo evolve --resume FOLDER continues it, docs/cluster.md)") from None
+        finally:
+            self.client.cancel(futures)
 
     def evaluate(self, configs: Sequence[Any]) -> list[FitnessResult]:
         """The results of ``configs``, in their order."""
