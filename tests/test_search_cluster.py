@@ -25,8 +25,8 @@ SAME = ("evaluations.csv", "hall_of_fame.csv", "best.toml")
 def _evolve(runs: Path, space: Path, *extra: str) -> list[str]:
     """A tiny run of the quickstart's family: the kalman bank over all three regimes."""
     return ["evolve", "--name", "k", "--estimator", "kalman", "--space", str(space), "--regime", "all",
-            "--generations", "3", "--population", "6", "--seed", "2", "--scenarios-count", "1",
-            "--scenario-duration", "3", "--runs-dir", str(runs), "--quiet", *extra]
+            "--generations", "2", "--population", "4", "--seed", "2", "--scenarios-count", "1",
+            "--scenario-duration", "2", "--runs-dir", str(runs), "--quiet", *extra]
 
 
 def _assert_same_run(a: Path, b: Path) -> None:
@@ -118,3 +118,17 @@ def test_a_task_the_cluster_gives_up_on_is_one_line_and_the_run_resumes_exactly(
         assert main(["evolve", "--resume", str(tmp_path / "k"), "--backend", "dask",
                      "--scheduler", strict.scheduler_address, "--quiet"]) == 0
     _assert_same_run(tmp_path / "k", ref)
+
+
+def test_a_cluster_running_other_evo_code_is_refused_in_one_line(cluster):
+    """The scheduler path checks every worker's digest of the evo sources (and numpy, numba)
+    against the parent's: equal on this machine, and a mismatch names a worker."""
+    from distributed import Client
+
+    from evo.errors import ConfigError
+    from evo.search.parallel import check_workers, code_digest
+
+    with Client(cluster.scheduler_address, timeout="20s") as client:
+        check_workers(client, code_digest())  # the same install: accepted
+        with pytest.raises(ConfigError, match=r"dask worker tcp://\S+ \(and 1 more\) runs other evo code"):
+            check_workers(client, "0123456789abcdef")

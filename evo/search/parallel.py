@@ -104,6 +104,39 @@ def sums_one(config: Any, specs: tuple[Any, ...], aligned: bool, in_worker: bool
     return [scenario_sums(sc, estimate(config, sc), aligned) for sc in cached_scenarios(specs)]
 
 
+def code_digest() -> str:
+    """A digest of this process's evo sources (every ``.py`` under the package, by relative
+    path) with the Python, numpy and numba versions: what a worker on another machine must
+    share with the parent for its results to be the parent's bits (docs/cluster.md)."""
+    import hashlib
+    import sys
+    from pathlib import Path
+
+    import numba
+    import numpy
+
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256(f"python {sys.version_info[:2]} numpy {numpy.__version__} numba {numba.__version__}\n".encode())
+    for rel in sorted(p.relative_to(root).as_posix() for p in root.rglob("*.py")):
+        h.update(rel.encode() + b"\0" + (root / rel).read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+def check_workers(client: Any, expected: str) -> None:
+    """Refuse a cluster any of whose workers runs other evo code than ``expected`` (its
+    :func:`code_digest`), or cannot import evo at all; workers that join later are not seen."""
+    try:
+        digests = client.run(code_digest)
+    except Exception as exc:  # a worker without evo cannot unpickle the function
+        raise ConfigError(f"the dask workers cannot run evo ({type(exc).__name__}: {' '.join(str(exc).split())}); "
+                          f"install the same evo on every worker machine (docs/cluster.md)") from None
+    other = sorted(w for w, d in digests.items() if d != expected)
+    if other:
+        raise ConfigError(f"dask worker {other[0]}{f' (and {len(other) - 1} more)' if len(other) > 1 else ''} runs "
+                          f"other evo code or numpy/numba versions (digest {digests[other[0]]}, here {expected}); "
+                          f"install the same evo on every worker machine (docs/cluster.md)")
+
+
 class Evaluator:
     """Scores configurations over fixed scenarios, in parallel; use as a context manager.
 
@@ -150,6 +183,7 @@ class Evaluator:
                         self.client = stack.enter_context(Client(self.scheduler, timeout="20s"))
                     except OSError as exc:
                         raise ConfigError(f"cannot reach the dask scheduler at {self.scheduler} ({exc})") from None
+                    check_workers(self.client, code_digest())
                 else:
                     cluster = stack.enter_context(LocalCluster(n_workers=self.n_jobs, threads_per_worker=1,
                                                                processes=True, dashboard_address=None))
