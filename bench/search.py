@@ -37,7 +37,8 @@ from tabulate import tabulate
 from evo.fitness.scenarios import scenario_set
 from evo.search.settings import ALL_REGIMES
 from evo.search.ga import GeneticAlgorithm
-from evo.search.parallel import Evaluator
+from evo.fitness.fitness import Objective
+from evo.search.parallel import Evaluator, evaluate_one
 from evo.search.random_search import RandomSearch
 from evo.estimator.registry import space_from_dict
 from evo.estimator.space import ClimberSpace as SearchSpace
@@ -58,17 +59,70 @@ def parse() -> argparse.Namespace:
     p.add_argument("--budget", type=int, default=240, help="evaluations per search in (c) (default: 240)")
     p.add_argument("--seeds", type=int, default=3, help="seeds per strategy in (c) (default: 3)")
     p.add_argument("--n-jobs", type=int, default=2, help="workers for (c) (default: 2)")
+    p.add_argument("--repeats", type=int, default=3, help="timed generations per worker count in (a) (default: 3)")
+    p.add_argument("--ceiling", action="store_true",
+                   help="also time the generation as two independent processes (what the machine allows)")
     p.add_argument("--skip-quality", action="store_true", help="only (a) and (b)")
     return p.parse_args()
 
 
-def timed_generation(space: Any, specs, genomes, n_jobs: int) -> float:
+def timed_task(config: Any, specs: tuple, objective: Any, aggregate: str, in_worker: bool = False) -> tuple:
+    """What the bench's workers run: :func:`evaluate_one` and the CPU seconds it took there."""
+    t0 = time.thread_time()
+    result = evaluate_one(config, specs, objective, aggregate, in_worker)
+    return result, time.thread_time() - t0
+
+
+def timed_generations(space: Any, specs, genomes, repeats: int) -> list[tuple[float, float, float, float]]:
+    """``repeats`` generations on 1 worker and on 2 loky workers, alternated (so that a change
+    in the machine's load falls on both), after a whole generation on each to warm them
+    (every worker process loads the compiled code and simulates the scenarios once); per
+    repeat: (wall 1, wall 2, tasks' CPU s on 1, tasks' CPU s on 2)."""
     configs = [space.decode(g) for g in genomes]
-    with Evaluator(specs, n_jobs=n_jobs) as ev:
-        ev.evaluate(configs[: max(n_jobs, 2)])  # warm the workers: start-up, numba cache, scenario cache
-        t0 = time.perf_counter()
-        ev.evaluate(configs)
-        return time.perf_counter() - t0
+    out = []
+    with Evaluator(specs, n_jobs=1) as one, Evaluator(specs, n_jobs=2) as two:
+        calls = [(c, one.specs, one.objective, one.aggregate) for c in configs]
+        for ev in (one, two):
+            ev._run(timed_task, calls)
+        for _ in range(repeats):
+            row = []
+            for ev in (one, two):
+                t0 = time.perf_counter()
+                done = ev._run(timed_task, calls)
+                row.append((time.perf_counter() - t0, sum(cpu for _, cpu in done)))
+            out.append((row[0][0], row[1][0], row[0][1], row[1][1]))
+    return out
+
+
+def _half(space: Any, specs: tuple, genomes, part: int, barrier: Any, out: Any) -> None:
+    """In a plain process: warm, wait for the other half, then time every other config."""
+    configs = [space.decode(g) for g in genomes]
+    objective = Objective()
+    for c in configs[part::2]:
+        evaluate_one(c, specs, objective, "mean")
+    barrier.wait()
+    t0, c0 = time.perf_counter(), time.thread_time()
+    for c in configs[part::2]:
+        evaluate_one(c, specs, objective, "mean")
+    out.put((time.perf_counter() - t0, time.thread_time() - c0))
+
+
+def ceiling(space: Any, specs, genomes) -> tuple[float, float]:
+    """The same generation split in two halves run by two independent processes started
+    together (no pool, no parent in the loop): (wall of the slower, CPU share), what this
+    machine gives two processes at the moment, the ceiling of any 2-worker speed-up."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    barrier, out = ctx.Barrier(2), ctx.Queue()
+    procs = [ctx.Process(target=_half, args=(space, tuple(specs), genomes, k, barrier, out)) for k in (0, 1)]
+    for p in procs:
+        p.start()
+    done = [out.get() for _ in procs]
+    for p in procs:
+        p.join()
+    wall = max(w for w, _ in done)
+    return wall, sum(c for _, c in done) / (2 * wall)
 
 
 class Budgeted:
@@ -120,13 +174,29 @@ def main() -> int:
           f"{family}; {space.genes.dim} genes; cores: {os.cpu_count()}; "
           f"load average {os.getloadavg()[0]:.2f}")
     genomes = space.genes.sample(args.population, np.random.default_rng(0))
-    t1 = timed_generation(space, specs, genomes, 1)
-    t2 = timed_generation(space, specs, genomes, 2)
+    runs = timed_generations(space, specs, genomes, args.repeats)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
-    rows = [["1 worker", f"{t1:.2f}", f"{args.population / t1:.2f}", f"{args.population * frames / t1:,.0f}", "1.00"],
-            ["2 workers (loky)", f"{t2:.2f}", f"{args.population / t2:.2f}", f"{args.population * frames / t2:,.0f}",
-             f"{t1 / t2:.2f}"]]
-    print(f"\n(a)/(b) one generation of {args.population} evaluations")
+    rows = []
+    for k, (w1, w2, c1, c2) in enumerate(runs, 1):
+        # CPU share: the tasks' CPU seconds per wall second and worker; below 1 on 2 workers
+        # with the 1-worker share near 1 means the workers waited (for the parent or the pool),
+        # with both below 1 that other processes held the cores.
+        rows.append([k, f"{w1:.2f}", f"{w2:.2f}", f"{w1 / w2:.2f}", f"{c1 / w1:.2f}", f"{c2 / (2 * w2):.2f}"])
+    best1, best2 = min(r[0] for r in runs), min(r[1] for r in runs)
+    print(f"\n(a)/(b) one generation of {args.population} evaluations ({family}), {args.repeats} repeats, "
+          f"1 and 2 loky workers alternated")
+    print(tabulate(rows, headers=["repeat", "1 worker s", "2 workers s", "speed-up", "CPU share 1", "CPU share 2"],
+                   tablefmt="github"))
+    rows = [["1 worker", f"{best1:.2f}", f"{args.population / best1:.2f}", f"{args.population * frames / best1:,.0f}",
+             "1.00"],
+            ["2 workers (loky)", f"{best2:.2f}", f"{args.population / best2:.2f}",
+             f"{args.population * frames / best2:,.0f}", f"{best1 / best2:.2f}"]]
+    if args.ceiling:
+        # After the alternated repeats, against the 1-worker repeat around it in time.
+        wall, share = ceiling(space, specs, genomes)
+        print(f"\nceiling: the same generation as two independent processes: {wall:.2f} s (CPU share {share:.2f}), "
+              f"{runs[-1][0] / wall:.2f}x the last 1-worker repeat ({runs[-1][0]:.2f} s)")
+    print("\nfastest repeat of each")
     print(tabulate(rows, headers=["", "wall s", "evals/s", "frames/s", "speed-up"], tablefmt="github"))
     if args.skip_quality:
         return 0
