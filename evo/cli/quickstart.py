@@ -1,7 +1,7 @@
 """``evo quickstart``: the main job in miniature, on built-in defaults — a short evolution
 across regimes, the tuned config exported, and the compare report (thesis: "Finding optimal
 algorithm settings"; SPEC §6). It chains ``evo evolve``, ``evo export`` and ``evo compare``
-with small sizes, so it finishes in about two minutes on 2 cores (the first run also compiles).
+with small sizes, so it finishes in about 95 s on 2 idle cores (the first run also compiles: 185 s).
 
 The family it tunes is the one that wins on the held-out sets (issue 11: "the better family
 by regime becomes what evo quickstart ... recommend[s]"): the Kalman filter with its
@@ -27,9 +27,10 @@ from evo.errors import EvoError
 
 MARKER = ".evo-quickstart"
 #: Measured wall seconds of the default quickstart on two idle cores (docs/benchmarks.md
-#: "Quickstart"): its steps with the compiled code cached, and what a first run adds to compile.
-MEASURED_S = {"kalman": 70.0, "climber": 47.0}
-COMPILE_S = 43.0
+#: "Quickstart"): its steps with the compiled code cached, and what a first run adds to compile
+#: (the kalman figures of 2026-12-22: 95 s cached, 185 s with numba's cache empty).
+MEASURED_S = {"kalman": 95.0, "climber": 47.0}
+COMPILE_S = 90.0
 #: The defaults those were measured with: the expected time scales with their product.
 DEFAULT_SIZE = 12 * 12 * 20.0
 #: The search space of the default family: the kalman deviations on the hypothesis bank.
@@ -53,8 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "every held-out regime, docs/model.md)")
     # 12: for the climber, the niche strategy's first 4 generations are its warm-up (2 per niche),
     # whose best was a hand-set seed; with 12 it beat static_smooth on heldout fast, medium and
-    # slow (47 s in all). The kalman bank's run beats it raw on every held-out set (70 s with the
-    # compiled code cached, 113 s in a fresh clone, whose first run compiles), but its best is
+    # slow (47 s in all). The kalman bank's run beats it raw on every held-out set (95 s with the
+    # compiled code cached, 185 s in a fresh clone, whose first run compiles), but its best is
     # the space's seed: 12 generations on these small sets found nothing better (docs/model.md).
     p.add_argument("--generations", type=int, default=12, help="generations to evolve (default: 12)")
     p.add_argument("--population", type=int, default=12, help="individuals per generation (default: 12)")
