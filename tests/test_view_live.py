@@ -93,3 +93,21 @@ def test_a_redraw_shows_the_newest_frame_with_its_residuals():
     assert line.get_xdata()[-1] == 0.0 and line.get_ydata()[-1] == hist["gravity"][19, 3]
     assert "truth" not in view.view.poses
     assert view.poll() is False  # nothing new: no redraw
+
+
+def test_the_rolling_plot_marks_values_outside_its_axes_at_the_edge_they_cross():
+    sc = simulate(ScenarioSpec(seed=6, regime="slow", duration=1.0))
+    clock = [0.0]
+    view = LiveView(sc.geometry, ["a"], agg_figure(), display_fps=10.0, clock=lambda: clock[0])
+    lo, hi = view.config.ylim[2]
+    inside = np.zeros(7)
+    for k, a2 in enumerate((0.5 * (lo + hi), hi + 3.0, lo - 3.0, 0.5 * (lo + hi))):
+        est = inside.copy()
+        est[2] = a2
+        view.push(0.03 * k, sc.frames.observed[k], {"a": est})
+    assert view.poll() is True
+    marks = view.config.clipped["a"][2]
+    np.testing.assert_allclose(marks.get_xdata(), [-0.06, -0.03])  # frames 1 and 2, now at 0
+    np.testing.assert_allclose(marks.get_ydata(), [hi, lo])
+    assert all(len(view.config.clipped["a"][i].get_xdata()) == 0 for i in range(7) if i != 2)
+    assert marks in view.blitter.artists  # redrawn with the lines

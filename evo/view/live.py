@@ -41,13 +41,19 @@ class RollingConfigPlot:
         axes = [fig.add_subplot(grid[row]) for row in range(7)][::-1]  # axes[i] is angle i's, a1 at the bottom
         self.axes, self.window_s = axes, window_s
         self.lines: dict[str, list] = {n: [] for n in names}
+        # Values past the axes (an estimate outside its angle's shown range) get a mark at the
+        # edge they cross, as the bars' clipped values do: a line leaving the axes says nothing.
+        self.clipped: dict[str, list] = {n: [] for n in names}
         lo, hi = geometry.limits.lower, geometry.limits.upper
+        self.ylim = [(lo[i] - 0.5, hi[i] + 0.5) for i in range(7)]
         colours = contender_colours(names)
         for i, ax in enumerate(axes):
             for n in names:
                 self.lines[n].append(ax.plot([], [], color=colours[n], lw=0.9, label=n)[0])
+                self.clipped[n].append(ax.plot([], [], ls="none", marker="|", ms=6, mew=1.6, color=colours[n],
+                                               clip_on=False)[0])
             ax.set_xlim(-window_s, 0.0)
-            ax.set_ylim(lo[i] - 0.5, hi[i] + 0.5)
+            ax.set_ylim(*self.ylim[i])
             ax.set_ylabel(ANGLE_NAMES[i], rotation=0, labelpad=12, fontsize=8, va="center")
             ax.tick_params(labelsize=6, labelbottom=i == 0)
             ax.grid(alpha=0.25)
@@ -57,15 +63,20 @@ class RollingConfigPlot:
 
     @property
     def artists(self) -> list:
-        return [line for lines in self.lines.values() for line in lines]
+        return [line for group in (self.lines, self.clipped) for lines in group.values() for line in lines]
 
     def show(self, t: np.ndarray, estimates: Mapping[str, np.ndarray]) -> None:
-        """Draw the history ``t`` (M,) and estimates (M, 7) ending now."""
+        """Draw the history ``t`` (M,) and estimates (M, 7) ending now; values outside an
+        axis's range are marked on its edge."""
         keep = t >= t[-1] - self.window_s
         x = t[keep] - t[-1]
         for n, est in estimates.items():
             for i, line in enumerate(self.lines[n]):
-                line.set_data(x, est[keep, i])
+                y = est[keep, i]
+                line.set_data(x, y)
+                lo, hi = self.ylim[i]
+                out = (y < lo) | (y > hi)
+                self.clipped[n][i].set_data(x[out], np.where(y[out] > hi, hi, lo))
 
 
 class LiveView:
