@@ -94,7 +94,7 @@ def evaluate(configs: Mapping[str, Any] | Iterable[Any], scenarios: str = "heldo
     Returns:
         The long table: columns ``set, regime, estimator, quantity, mae, mse, unit``.
     """
-    from evo.cli.evaluate import evaluate_all, evaluate_mocap
+    from evo.report.evaluation import evaluate_all, evaluate_mocap
     from evo.fitness.fitness import Objective
     from evo.fitness.scenarios import check_set, split_set
 
