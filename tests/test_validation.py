@@ -6,6 +6,7 @@ entry best on validation, and the bad input of issue 28 is one line."""
 
 from __future__ import annotations
 
+import csv
 import os
 import subprocess
 import sys
@@ -21,7 +22,7 @@ from evo.search.folder import RunFolder
 from evo.search.parallel import Evaluator
 from evo.search.validation import read_validation, validation_pick, validation_specs
 
-from test_search_fixture import assert_matches_fixture, evolve
+from test_search_fixture import assert_matches_fixture, evolve, without_time
 
 VALIDATE = ("--validation", "2", "--validation-every", "2")
 
@@ -172,3 +173,114 @@ def test_the_api_exports_the_validation_pick_too(validated, tmp_path):
     assert prov["selected_by"] == "validation"
     assert prov["rank"] == str(validation_pick(read_validation(rf, rf.settings().space.genes))["rank"])
     assert dict(result.export(tmp_path / "b.toml", rank=1).provenance)["rank"] == "1"
+
+
+# --- stopping on validation (--validation-patience) ----------------------------------------
+
+PATIENT = ("--validation", "2", "--validation-every", "1", "--generations", "12")
+
+
+def _checkpoint(folder: Path) -> dict:
+    return RunFolder(folder).read_checkpoint()
+
+
+@pytest.fixture(scope="module")
+def patient(tmp_path_factory) -> tuple[Path, Path]:
+    """The same 12-generation run without patience and with patience 2."""
+    runs = tmp_path_factory.mktemp("patience")
+    full, stopped = runs / "full", runs / "stopped"
+    full.mkdir(), stopped.mkdir()
+    assert main(evolve(full, "ga-fast", "--n-jobs", "1", *PATIENT)) == 0
+    assert main(evolve(stopped, "ga-fast", "--n-jobs", "1", *PATIENT, "--validation-patience", "2")) == 0
+    return full / "ga-fast", stopped / "ga-fast"
+
+
+def test_patience_stops_the_run_where_the_pick_stopped_improving_and_changes_nothing_before(patient):
+    full, stopped = patient
+    gens = len((stopped / "history.csv").read_text().splitlines()) - 1
+    assert 2 <= gens < 12                                   # it stopped early, at a validation point
+    state = _checkpoint(stopped)
+    reason = state["loop"]["finished"]
+    assert reason.startswith("validation: no better validation score") and "in 2 validation points" in reason
+    val = state["callbacks"]["validation"]
+    assert val["stale"] == 2 and val["best"] <= min(v for _, v in val["scores"])
+    # Patience only cuts the run: every evaluation and history row is the full run's.
+    for name in ("evaluations.csv", "history.csv"):
+        a = without_time(stopped / name) if name == "history.csv" else list(csv.reader((stopped / name).open()))
+        b = without_time(full / name) if name == "history.csv" else list(csv.reader((full / name).open()))
+        assert a == b[: len(a)], name
+
+
+@pytest.mark.parametrize("point", ["after-validation", "after-checkpoint"])
+def test_a_run_killed_at_its_validation_stop_resumes_to_the_same_stop(patient, tmp_path, point):
+    _, stopped = patient
+    gens = len((stopped / "history.csv").read_text().splitlines()) - 1
+    cmd = [sys.executable, "-m", "evo.cli", *evolve(tmp_path, "ga-fast", "--n-jobs", "1", *PATIENT,
+                                                     "--validation-patience", "2")]
+    proc = subprocess.run(cmd, env={**os.environ, "EVO_KILL_AT": f"{point}:{gens}"}, capture_output=True)
+    assert proc.returncode == -9, proc.stderr.decode()
+    folder = tmp_path / "ga-fast"
+    res = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--resume", str(folder)],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert "validation: no better validation score" in res.stdout
+    for name in ("evaluations.csv", "hall_of_fame.csv", "best.toml", "validation.csv"):
+        assert (folder / name).read_bytes() == (stopped / name).read_bytes(), name
+    assert without_time(folder / "history.csv") == without_time(stopped / "history.csv")
+
+
+def test_a_resume_with_more_patience_goes_on_and_patience_needs_validation(patient, tmp_path, capsys):
+    import shutil
+
+    full, stopped = patient
+    run = tmp_path / "ga-fast"
+    shutil.copytree(stopped, run)
+    before = len((run / "history.csv").read_text().splitlines())
+    assert main(["evolve", "--resume", str(run), "--quiet", "--validation-patience", "0"]) == 0
+    assert without_time(run / "history.csv") == without_time(full / "history.csv")   # on to generation 12
+    assert len((run / "history.csv").read_text().splitlines()) > before
+    assert (run / "evaluations.csv").read_bytes() == (full / "evaluations.csv").read_bytes()
+    cmd = ["evolve", "--name", "x", "--regime", "fast", "--runs-dir", str(tmp_path), "--scenario-duration", "1",
+           "--quiet", "--validation-patience", "2"]
+    assert main(cmd) == 2
+    err = capsys.readouterr().err
+    assert "--validation-patience goes with --validation N" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda v: v.update(stale=-1), "callbacks.validation.stale must be an integer in [0, inf], got -1"),
+    (lambda v: v.update(stale=1.5), "callbacks.validation.stale must be an integer"),
+    (lambda v: v.update(best="0.1"), "callbacks.validation.best must be a number, got '0.1'"),
+    (lambda v: v.update(best=True), "callbacks.validation.best must be a number, got True"),
+])
+def test_a_resigned_validation_state_is_checked(patient, tmp_path, capsys, edit, message):
+    import shutil
+
+    _, stopped = patient
+    run = tmp_path / "ga-fast"
+    shutil.copytree(stopped, run)
+    rf = RunFolder(run)
+    payload = rf.read_checkpoint()
+    edit(payload["callbacks"]["validation"])
+    rf.write_checkpoint(payload)                     # signed again, as a user with sha256sum could
+    before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    assert main(["evolve", "--resume", str(run), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(run / "checkpoint.json") in err and len(err.strip().splitlines()) == 1, err
+    assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
+
+
+def test_an_old_checkpoint_without_the_patience_state_resumes(validated, tmp_path):
+    """A validation run checkpointed before patience existed (no best, no stale) resumes as before."""
+    import shutil
+
+    run = tmp_path / "ga-fast"
+    shutil.copytree(validated, run)
+    rf = RunFolder(run)
+    payload = rf.read_checkpoint()
+    for k in ("best", "stale"):
+        payload["callbacks"]["validation"].pop(k)
+    rf.write_checkpoint(payload)
+    assert main(["evolve", "--resume", str(run), "--quiet"]) == 0   # finished: nothing more to do
+    assert (run / "validation.csv").read_bytes() == (validated / "validation.csv").read_bytes()

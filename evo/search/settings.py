@@ -43,7 +43,8 @@ TRAINABLE_SETS: tuple[str, ...] = ("train", "train-noisy", "sweep", "mocap", "tr
 #: Sets that ignore the regime (one set for a whole run).
 REGIMELESS_SETS: tuple[str, ...] = ("sweep", "mocap", "logs")
 #: Settings that change only how (and how long) a run executes; a resume may change them.
-EXECUTION: tuple[str, ...] = ("n_jobs", "backend", "scheduler", "generations", "time_budget", "stagnation")
+EXECUTION: tuple[str, ...] = ("n_jobs", "backend", "scheduler", "generations", "time_budget", "stagnation",
+                               "validation_patience")
 
 #: The defaults a settings digest leaves out, frozen: a digest must not change when a
 #: default does, or old checkpoints would be disowned. These are the defaults of run
@@ -70,6 +71,7 @@ RUN_CONSTRAINTS = {
     **RACING_CONSTRAINTS,
     "validation": Interval(0, 100_000, integer=True),
     "validation_every": Interval(1, 10**9, integer=True),
+    "validation_patience": Interval(0, 10**9, integer=True),
     "generations": Interval(1, 10**9, integer=True),
     "time_budget": Interval(0.0, 1e12),
     "stagnation": Interval(0, 10**9, integer=True),
@@ -90,7 +92,9 @@ class RunSettings:
     resume may change them and the stopping criteria (:data:`EXECUTION`). ``validation``
     (scenarios per regime, 0: off) and ``validation_every`` (generations) re-score the hall of
     fame on a validation set that picks what ``evo export`` takes (:mod:`evo.search.validation`;
-    off by default: it changes nothing in the search). ``strategy_params``
+    off by default: it changes nothing in the search); ``validation_patience`` (a stopping
+    criterion, 0: never) ends the run once that many validation points in a row found no
+    better validation score. ``strategy_params``
     holds the strategy's own parameters as given (name, value) pairs; ``space`` is None for
     the family's default space.
     """
@@ -113,6 +117,7 @@ class RunSettings:
     racing_keep: float = 0.5
     validation: int = 0
     validation_every: int = 5
+    validation_patience: int = 0
     generations: int = 60
     time_budget: float = 0.0
     stagnation: int = 15
@@ -139,6 +144,9 @@ class RunSettings:
             raise ConfigError(f"--generations {self.generations} is too small for the validation schedule "
                               f"(--validation-every {self.validation_every}): give at least {self.validation_every} "
                               f"generations, or a smaller --validation-every")
+        if self.validation_patience and not self.validation:
+            raise ConfigError("--validation-patience goes with --validation N (the number of validation scenarios "
+                              "per regime)")
         if not get_family(self.estimator).searchable:
             raise ConfigError(f"estimator family {self.estimator!r} has no search space to evolve")
         if self.space is None:

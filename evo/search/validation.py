@@ -13,6 +13,12 @@ hall as it was at the last one with each entry's validation score, and ``evo exp
 training rank). The scores already known are part of the checkpoint, so a resumed run writes
 the same file.
 
+``--validation-patience K`` (a stopping criterion, like ``--stagnation`` on the training
+score) ends the run at the validation point that is the K-th in a row whose pick is no better
+than the best pick so far: the search has stopped finding configs that generalise better.
+The best and the count are in the checkpoint, so a killed run resumes to the same stop; the
+run's files are then those of the same run without patience cut at that generation.
+
 The validation seeds must be disjoint from the training and held-out sets'
 (:func:`check_disjoint`, naming the scenarios they share).
 """
@@ -27,7 +33,7 @@ from evo.errors import EvoError, ScenarioError
 from evo.fitness.scenario import ScenarioSpec
 from evo.fitness.scenarios import GYRO_SUFFIX, scenario_set, shared_seeds, split_set
 from evo.schema import check_value, is_number, show
-from evo.search.callbacks import SCORE
+from evo.search.callbacks import COUNT, SCORE
 from evo.search.faults import kill_point
 from evo.search.folder import RunFolder, csv_line
 from evo.search.loop import Callback, Generation, RunLoop
@@ -85,6 +91,8 @@ class Validation(Callback):
                  score: Callable[[list[Sequence[float]]], list[float]]) -> None:
         self.folder, self.settings, self.score = folder, settings, score
         self.scores: dict[str, float] = {}
+        self.best = math.inf   # the best pick's validation score so far
+        self.stale = 0         # validation points since it last improved
 
     def load(self, loop: RunLoop, state: dict[str, Any]) -> None:
         where = f"{self.folder.file('checkpoint.json')}: callbacks.validation"
@@ -97,7 +105,24 @@ class Validation(Callback):
                 raise EvoError(f"{where}.scores[{i}] must be [key, score], got {show(pair)}; refusing to resume")
             check_value(pair[1], SCORE, f"{where}.scores[{i}]", EvoError)
             scores[pair[0]] = float(pair[1])
-        self.scores = scores
+        # A checkpoint from before patience existed has neither: the pick is then recomputed
+        # from the scores at the next point, which is where such a run's count starts.
+        best, stale = state.get("best", math.inf), state.get("stale", 0)
+        check_value(best, SCORE, f"{where}.best", EvoError)  # +inf before the first validation point
+        check_value(stale, COUNT, f"{where}.stale", EvoError)
+        self.scores, self.best, self.stale = scores, float(best), int(stale)
+
+    def stop_reason(self) -> str | None:
+        """Why the run stops on validation (None: it goes on)."""
+        k = self.settings.validation_patience
+        if k and self.stale >= k:
+            return (f"validation: no better validation score than {self.best:.6g} in {self.stale} validation "
+                    f"point{'s' if self.stale != 1 else ''}")
+        return None
+
+    def on_start(self, loop: RunLoop) -> None:
+        if loop.reason is None:  # a resumed run that had stopped on validation stays stopped
+            loop.reason = self.stop_reason()
 
     def due(self, loop: RunLoop, gen: Generation) -> bool:
         """A validation point: every ``validation_every`` generations and the run's last."""
@@ -112,6 +137,13 @@ class Validation(Callback):
             for e, v in zip(todo, self.score([e.genome for e in todo])):
                 self.scores[e.key] = math.inf if math.isnan(v) else float(v)
         self.scores = {e.key: self.scores[e.key] for e in entries}   # only the hall's: memory stays flat
+        pick = min(self.scores.values(), default=math.inf)
+        if pick < self.best:
+            self.best, self.stale = pick, 0
+        else:
+            self.stale += 1
+        if loop.reason is None:  # before the checkpoint callback, which records why the run ended
+            loop.reason = self.stop_reason()
         lines = [csv_line(validation_columns(self.settings.space.genes.names))]
         for rank, e in enumerate(entries, start=1):
             lines.append(csv_line([rank, e.score, self.scores[e.key], e.generation, e.index, *e.genome]))
@@ -119,7 +151,7 @@ class Validation(Callback):
         kill_point("after-validation", gen.number)
 
     def state(self) -> dict[str, Any]:
-        return {"scores": [[k, v] for k, v in self.scores.items()]}
+        return {"scores": [[k, v] for k, v in self.scores.items()], "best": self.best, "stale": self.stale}
 
 
 def read_validation(rf: RunFolder, genes: Any) -> list[dict[str, Any]]:
