@@ -831,3 +831,52 @@ def test_a_resigned_checkpoints_csv_length_of_the_wrong_kind_is_one_line(tmp_pat
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "evaluations.csv" in err[0] and "Traceback" not in err[0]
     assert {p.name: p.read_bytes() for p in (runs / "r").iterdir() if p.is_file()} == before
+
+
+# --- the four classes the 100,000-case fuzz run found (2026-12-22, bench/fuzz.py seeds 41, 42) -------------
+
+def test_a_hall_row_that_takes_another_rows_evaluation_is_refused(run_copy, tmp_path, capsys):
+    """Two hall rows naming one evaluation: the real one vouched for the edited one."""
+    rows = (run_copy / "hall_of_fame.csv").read_text().splitlines()
+    gen, index = rows[-1].split(",")[2:4]
+    _edit_line(run_copy / "hall_of_fame.csv", 2, lambda line: ",".join(
+        [*line.split(",")[:2], gen, index, *line.split(",")[4:]]))
+    before = snapshot(run_copy)
+    assert main(["export", str(run_copy), "-o", str(tmp_path / "x.toml")]) == 2
+    line = one_error_line(capsys, "export")
+    assert "hall_of_fame.csv: line " in line and "each evaluation is in the hall of fame once" in line, line
+    assert snapshot(run_copy) == before and not (tmp_path / "x.toml").exists()
+
+
+def test_a_huge_hall_of_fame_is_refused_before_it_is_read(run_copy, tmp_path, capsys):
+    with open(run_copy / "hall_of_fame.csv", "r+b") as fh:   # sparse: no disk, 3 GiB to a reader
+        fh.truncate(3 * 2**30)
+    assert main(["export", str(run_copy), "-o", str(tmp_path / "x.toml")]) == 2
+    line = one_error_line(capsys, "export")
+    assert "hall_of_fame.csv: 3 GiB is more than the 64 MiB a run's hall_of_fame.csv may hold" in line, line
+
+
+@pytest.mark.parametrize("duration", ["1e-300", "0.01"])
+def test_settings_with_a_scenario_shorter_than_two_frames_are_refused_naming_the_file(run_copy, capsys, duration):
+    text = (run_copy / "settings.toml").read_text()
+    import re
+    (run_copy / "settings.toml").write_text(re.sub(r"scenario_duration = [0-9.e+-]+", f"scenario_duration = {duration}",
+                                                   text))
+    before = snapshot(run_copy)
+    assert main(["evolve", "--resume", str(run_copy), "--generations", "3", "--quiet"]) == 2
+    line = one_error_line(capsys, "evolve")
+    assert f"{run_copy / 'settings.toml'}: scenario_duration {float(duration):g} s is shorter than one dt" in line, line
+    assert snapshot(run_copy) == before
+
+
+@pytest.mark.parametrize("truth", ["right", 1.0, "gone.csv"])
+def test_a_registration_whose_truth_cannot_be_read_names_align_json(reg_copy, capsys, truth):
+    from evo.live.errors import LiveError
+    from evo.live.logs import LogSpec
+
+    _edit_reg(reg_copy, lambda r: r.update(truth=truth))
+    with pytest.raises(LiveError) as exc:
+        LogSpec(str(reg_copy)).simulate()
+    assert str(exc.value).startswith(f"{reg_copy / 'align.json'}: truth"), str(exc.value)
+    assert main(["evaluate", "--scenarios", "logs", "--logs-dir", str(reg_copy), "--config", CONFIG]) == 2
+    assert f"{reg_copy / 'align.json'}: truth" in one_error_line(capsys, "evaluate")

@@ -31,7 +31,7 @@ from evo.arm.geometry import CALIBRATION_POSE, ArmGeometry
 from evo.arm.gyro import counts_from_rate, rate_from_counts
 from evo.arm.kinematics import sensor_angular_velocity, sensor_readings_first
 from evo.arm.sensor import COUNTS_PER_G, G, ZERO_COUNT, counts_float, dequantise
-from evo.errors import ScenarioError
+from evo.errors import EvoError, ScenarioError
 from evo.schema import Interval, ListOf, OneOf, check_fields
 from evo.fitness.frames import Frames
 from evo.fitness.motion import evaluate_plan, plan_movements, with_calibration
@@ -172,6 +172,17 @@ def spec_repr(spec: object) -> str:
     return text.replace(", gyro=None", "").replace(", calibration=0.0)", ")")
 
 
+def check_frames(duration: float, dt: float, what: str = "duration", error: type[EvoError] = ScenarioError) -> None:
+    """One error unless a stream of ``duration`` s at ``dt`` holds between two frames and
+    :data:`MAX_FRAMES` (``what`` names the duration: a run's settings say scenario_duration)."""
+    frames = duration / dt
+    if frames < 1.0 - 1e-9:  # one frame: no estimator run, metric or heading drift has a stream
+        raise error(f"{what} {duration:g} s is shorter than one dt ({dt:g} s): a scenario holds at least two frames")
+    if frames > MAX_FRAMES:
+        raise error(f"{what} / dt = {frames:.3g} frames (about {frames * FRAME_BYTES / 2**30:.1f} GiB); "
+                    f"a scenario holds at most {MAX_FRAMES:g} frames")
+
+
 @dataclass(frozen=True)
 class ScenarioSpec:
     """Everything a simulated scenario depends on.
@@ -208,13 +219,7 @@ class ScenarioSpec:
             regime_range(self.regime)
             del values["movement_time"]
         check_fields(values, SPEC_CONSTRAINTS, error=ScenarioError)
-        frames = self.duration / self.dt
-        if frames < 1.0 - 1e-9:  # one frame: no estimator run, metric or heading drift has a stream
-            raise ScenarioError(f"duration {self.duration:g} s is shorter than one dt ({self.dt:g} s): a scenario "
-                                f"holds at least two frames")
-        if frames > MAX_FRAMES:
-            raise ScenarioError(f"duration / dt = {frames:.3g} frames (about {frames * FRAME_BYTES / 2**30:.1f} GiB); "
-                                f"a scenario holds at most {MAX_FRAMES:g} frames")
+        check_frames(self.duration, self.dt)
 
     @property
     def t_range(self) -> tuple[float, float]:

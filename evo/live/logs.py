@@ -28,7 +28,7 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -37,7 +37,7 @@ from evo.arm.sensor import G
 from evo.fitness.scenario import Scenario
 from evo.fitness.source import cached
 from evo.live.axes import to_model
-from evo.errors import not_a_file, not_a_folder
+from evo.errors import EvoError, not_a_file, not_a_folder
 from evo.live.errors import LiveError
 from evo.limits import MAX_DATA_BYTES, MAX_TEXT_BYTES, parse_json, read_bytes_bounded
 from evo.live.axes import ROLES
@@ -120,6 +120,16 @@ def read_registration(folder: Path, samples: bool = True) -> dict:
     return {**reg, "maps": maps}
 
 
+def registered_truth(folder: Path, reg: dict[str, Any], read: Any) -> Any:
+    """``read(truth, arm, geometry)`` of a registration's truth (:func:`truth_of_file` or
+    :func:`truth_geometry`); a truth that cannot be read is one line naming the registration
+    file first (the clip or CSV it names may be gone, or it was edited)."""
+    try:
+        return read(reg["truth"], reg["arm"], DEFAULT_GEOMETRY)
+    except EvoError as exc:
+        raise LiveError(f"{folder / ALIGN_FILE}: truth {show(reg['truth'])}: {exc}") from None
+
+
 @dataclass(frozen=True)
 class LogSpec:
     """A registered session as a scenario.
@@ -152,7 +162,7 @@ class LogSpec:
         def compute() -> ArmGeometry:
             reg = read_registration(Path(self.folder), samples=False)
             side = read_meta(Path(self.folder))["side"]
-            return replace(truth_geometry(reg["truth"], reg["arm"], DEFAULT_GEOMETRY), side=side)
+            return replace(registered_truth(Path(self.folder), reg, truth_geometry), side=side)
         return cached(self, "_geometry", compute)
 
     def key(self) -> str:
@@ -168,7 +178,7 @@ class LogSpec:
     def simulate(self) -> Scenario:
         session = read_session(self.folder)
         reg = read_registration(Path(self.folder))
-        truth = truth_of_file(reg["truth"], reg["arm"], DEFAULT_GEOMETRY)
+        truth = registered_truth(Path(self.folder), reg, truth_of_file)
         tick = float(self.tick or reg["tick"])
         frames, _ = session_frames(session, tick, reg["maps"], span=tuple(reg["span"]))
         frames = replace(frames, angles=truth.angles(frames.t))

@@ -91,6 +91,11 @@ def _is_number_text(v: str) -> bool:
     return len(v) <= 4300
 
 
+#: The ranked files (at most 10,000 entries of a few hundred bytes each) and their size limit.
+RANKED_FILES: tuple[str, ...] = ("hall_of_fame.csv", "validation.csv")
+RANKED_BYTES = 64 * 2**20
+
+
 class RunFolder:
     """A run's folder and its files (see the module docstring)."""
 
@@ -182,11 +187,18 @@ class RunFolder:
             os.close(fd)
 
     def read_csv(self, name: str) -> list[list[str]]:
+        """A run file's rows, its size checked before it is read (a ranked file, the hall of
+        fame or validation.csv, holds at most :data:`RANKED_BYTES`; the logs
+        :data:`~evo.limits.MAX_DATA_BYTES`)."""
         path = self.file(name)
         why = not_a_file(path)
         if why and not path.is_dir():
             raise EvoError(f"{path}: {why}")
+        limit = RANKED_BYTES if name in RANKED_FILES else MAX_DATA_BYTES
         try:
+            size = path.stat().st_size if path.is_file() else 0
+            if size > limit:
+                raise EvoError(f"{path}: {size_text(size)} is more than the {size_text(limit)} a run's {name} may hold")
             with open(path, newline="", encoding="utf-8") as fh:
                 return list(csv.reader(fh))
         except IsADirectoryError:

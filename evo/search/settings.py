@@ -26,7 +26,7 @@ from evo.errors import ConfigError, EvoError, ScenarioError
 from evo.estimator.family import Codec
 from evo.estimator.registry import DEFAULT_FAMILY, default_space, get_family, space_from_dict
 from evo.fitness.fitness import AGGREGATE, Objective
-from evo.fitness.scenario import ScenarioSpec
+from evo.fitness.scenario import ScenarioSpec, check_frames
 from evo.fitness.scenarios import check_set, scenario_set, split_set
 from evo.schema import Interval, IsBool, Matches, OneOf, check_fields, show
 from evo.search.base import Strategy, plain, resolve_params
@@ -140,6 +140,8 @@ class RunSettings:
         if (self.scenario_set == "logs") != bool(self.logs_dir):
             raise ScenarioError("--logs-dir goes with --scenarios logs, and --scenarios logs needs --logs-dir DIR")
         check_fields({f.name: getattr(self, f.name) for f in fields(self)}, RUN_CONSTRAINTS)
+        if split_set(self.scenario_set)[0] not in ("mocap", "logs"):  # their clips and sessions set the length
+            check_frames(self.scenario_duration, self.dt, "scenario_duration", ConfigError)
         if self.validation and self.generations < self.validation_every:
             raise ConfigError(f"--generations {self.generations} is too small for the validation schedule "
                               f"(--validation-every {self.validation_every}): give at least {self.validation_every} "

@@ -55,7 +55,13 @@ def check_rows_against_evaluations(rf: RunFolder, settings: Any, rows: list[dict
         if b["score"] < a["score"]:
             raise EvoError(f"{path}: line {line}: score {b['score']!r} below rank {a['rank']}'s {a['score']!r}; "
                            f"the hall of fame is sorted by score")
-    wanted = {(r["generation"], r["index"]): r for r in rows}
+    wanted: dict[tuple[int, int], dict[str, Any]] = {}
+    for r in rows:  # an evaluation is in the hall once; a second row with its key could vouch for nothing
+        key = (r["generation"], r["index"])
+        if key in wanted:
+            raise EvoError(f"{path}: line {r['rank'] + 1}: rank {r['rank']} names generation {key[0]}, index {key[1]} "
+                           f"as rank {wanted[key]['rank']} does; each evaluation is in the hall of fame once")
+        wanted[key] = r
     names = settings.space.genes.names
     table = rf.read_csv("evaluations.csv")
     if not table:
