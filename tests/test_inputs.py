@@ -880,3 +880,14 @@ def test_a_registration_whose_truth_cannot_be_read_names_align_json(reg_copy, ca
     assert str(exc.value).startswith(f"{reg_copy / 'align.json'}: truth"), str(exc.value)
     assert main(["evaluate", "--scenarios", "logs", "--logs-dir", str(reg_copy), "--config", CONFIG]) == 2
     assert f"{reg_copy / 'align.json'}: truth" in one_error_line(capsys, "evaluate")
+
+
+def test_settings_with_a_scheduler_but_not_the_dask_backend_name_the_file(run_copy, capsys):
+    text = (run_copy / "settings.toml").read_text()
+    assert 'scheduler = ""' in text
+    (run_copy / "settings.toml").write_text(text.replace('scheduler = ""', 'scheduler = "tcp://127.0.0.1:9"'))
+    before = snapshot(run_copy)
+    assert main(["evolve", "--resume", str(run_copy), "--generations", "3", "--quiet"]) == 2
+    line = one_error_line(capsys, "evolve")
+    assert f"{run_copy / 'settings.toml'}: --scheduler needs --backend dask" in line, line
+    assert snapshot(run_copy) == before

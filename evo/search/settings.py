@@ -146,6 +146,9 @@ class RunSettings:
             raise ConfigError(f"--generations {self.generations} is too small for the validation schedule "
                               f"(--validation-every {self.validation_every}): give at least {self.validation_every} "
                               f"generations, or a smaller --validation-every")
+        if self.scheduler and self.backend != "dask":  # refused here, so a settings file's is named
+            raise ConfigError(f"--scheduler needs --backend dask (scheduler {show(self.scheduler)}, backend "
+                              f"{show(self.backend)})")
         if self.validation_patience and not self.validation:
             raise ConfigError("--validation-patience goes with --validation N (the number of validation scenarios "
                               "per regime)")
