@@ -369,8 +369,6 @@ def best_at(scores: list[float], budget: int) -> float:
 def summary(rows: list[dict], strategies: list[str], regimes: list[str], budgets: list[int],
             reference: str) -> list[list]:
     """Rows of (regime, budget, strategy, runs, mean, median, q1, q3, wilcoxon p vs reference, better)."""
-    from scipy.stats import wilcoxon
-
     table = []
     for regime in regimes:
         for b in budgets:
@@ -382,16 +380,23 @@ def summary(rows: list[dict], strategies: list[str], regimes: list[str], budgets
                 if not len(v):
                     continue
                 q1, med, q3 = np.percentile(v, [25, 50, 75])
-                p, better = math.nan, ""
-                if n != reference and reference in best:
-                    common = sorted(set(best[n]) & set(best[reference]))
-                    a = np.array([best[reference][s] for s in common])
-                    c = np.array([best[n][s] for s in common])
-                    if len(common) and np.any(a != c):
-                        p = float(wilcoxon(a, c).pvalue)
-                        better = reference if np.median(a - c) < 0 else n
+                p, better = (math.nan, "") if n == reference or reference not in best else \
+                    paired_by_seed(best[reference], best[n], reference, n)
                 table.append([regime, b, n, len(v), v.mean(), med, q1, q3, p, better])
     return table
+
+
+def paired_by_seed(ref: dict, other: dict, ref_name: str, other_name: str) -> tuple[float, str]:
+    """Wilcoxon p of two contenders' scores on the seeds both ran, and which is better by the
+    median difference ("" and NaN when they share no seed or never differ)."""
+    from scipy.stats import wilcoxon
+
+    common = sorted(set(other) & set(ref))
+    a = np.array([ref[s] for s in common])
+    c = np.array([other[s] for s in common])
+    if not len(common) or not np.any(a != c):
+        return math.nan, ""
+    return float(wilcoxon(a, c).pvalue), ref_name if np.median(a - c) < 0 else other_name
 
 
 def pick(r: dict) -> int:
@@ -405,8 +410,6 @@ def heldout_summary(rows: list[dict], strategies: list[str], regimes: list[str],
     """Rows of (regime, strategy, runs, train mean, held-out mean, median, q1, q3, p vs
     reference on held-out, better, mocap mean, validation pick's held-out mean and mocap mean,
     best held-out of the top configs in hindsight) of the runs whose top configs were judged."""
-    from scipy.stats import wilcoxon
-
     table = []
     for regime in regimes:
         judged = {n: {int(r["seed"]): r for r in rows if r["strategy"] == n and r["regime"] == regime and r.get("heldout")}
@@ -419,14 +422,8 @@ def heldout_summary(rows: list[dict], strategies: list[str], regimes: list[str],
             rs = list(by.values())
             h = np.array([r["heldout"][0] for r in rs])
             q1, med, q3 = np.percentile(h, [25, 50, 75])
-            p, better = math.nan, ""
-            if n != reference and held.get(reference):
-                common = sorted(set(held[n]) & set(held[reference]))
-                a = np.array([held[reference][s] for s in common])
-                c = np.array([held[n][s] for s in common])
-                if len(common) and np.any(a != c):
-                    p = float(wilcoxon(a, c).pvalue)
-                    better = reference if np.median(a - c) < 0 else n
+            p, better = (math.nan, "") if n == reference or not held.get(reference) else \
+                paired_by_seed(held[reference], held[n], reference, n)
             mean = lambda xs: float(np.mean(xs)) if len(xs) else math.nan  # noqa: E731
             table.append([regime, n, len(rs), mean([min(r["scores"]) for r in rs]), h.mean(), med, q1, q3, p, better,
                           mean([r["mocap"][0] for r in rs if r.get("mocap")]),
