@@ -398,29 +398,13 @@ class Wrong(Exception):
 
 
 #: Failure classes owned by another part of issue 26: (reader, kind, detail) patterns -> owner
-#: (the detail pattern is searched in "detail | example").
-#: Each is a class of the issue's review; the fuzzer finds it today and the owner's fix
-#: makes the pattern match nothing.
-KNOWN: tuple[tuple[str, str, str, str], ...] = (
-    (r".*", "traceback", r"RecursionError", "item 4: depth limits (deep TOML, JSON, BVH)"),
-    (r".*", "traceback", r"ValueError in .*Exceeds the limit .* integer string conversion",
-     "item 4: 5000-digit integers"),
-    (r".*", "traceback", r"MemoryError", "item 4: sizes checked before allocation, file size limits"),
-    (r".*", "hang", r"on file:sparse", "item 4: file size limits (a reader that reads a huge file whole)"),
-    (r"checkpoint|settings", "traceback|wrong|message", r".*", "item 4: checkpoint bodies and settings checked"),
-    (r"hall_of_fame", "wrong|traceback", r".*", "item 4: hall of fame checked"),
-    (r"best_toml", "wrong", r"best.toml is not", "item 4: best.toml checked"),
-    (r"frames_.*", "wrong", r"frames", "item 4: frames columns plain floats, no repeated headers"),
-    (r"frames_.*", "traceback", r".*", "item 4: frames columns plain floats (MultiIndex)"),
-    (r"session.*", "wrong", r"session.json", "item 4: session.json types"),
-    (r"session.*", "traceback", r"live/", "item 4: session.json types, sizes before allocation"),
-    (r"session.*|align", "hang", r"late times|nanosecond|long steps|negative times",
-     "item 4: sizes checked before allocation (ticks over a huge span)"),
-    (r"align", "traceback|wrong|message", r".*", "item 4: align.json types and ranges"),
-    (r".*", "misleading", r".*", "items 2-3: a folder, FIFO or link called missing"),
-    (r".*", "hang", r"on file:fifo",
-     "items 2-3: a FIFO in place of a file (readers block on it; the file-kind checks)"),
-)
+#: (the detail pattern is searched in "detail | example"). Items 2-4 fixed every class of the
+#: issue's review (depth, integer and size limits, checkpoint, settings, hall-of-fame, frames,
+#: session and registration checks, file kinds, messages), and the 100,000-case run after
+#: them found none left (docs/reliability.md "Fuzzing"), so none is excused any more: a
+#: failure of any class now fails the suite. A class may be added here only with the part
+#: of an open issue that owns its fix.
+KNOWN: tuple[tuple[str, str, str, str], ...] = ()
 
 
 def owner(f: Failure) -> str | None:

@@ -8,10 +8,9 @@ that what is accepted reads as what it says. A case fails with a traceback, a ha
 message that is not one line naming the file, an accepted file read as something else, an
 estimator's NaN or traceback, or a changed input.
 
-Failures of a class another part of issue 26 owns (:data:`fuzz_formats.KNOWN`: the readers' depth, size,
-type and range checks are item 4, misleading messages are items 2–3) make the test xfail
-(not strict) naming the class, so the test passes once they are fixed; any other failure
-fails it. The default run is bounded (a few dozen cases per reader); the slow one is larger;
+Every failure fails its test: the classes other parts of issue 26 owned
+(:data:`fuzz_formats.KNOWN`, now empty) are fixed, and one that comes back is a regression.
+The default run is bounded (a few dozen cases per reader); the slow one is larger;
 ``python bench/fuzz.py --count 100000`` is the long run.
 """
 
@@ -33,12 +32,8 @@ READERS = {r.name: r for r in readers()}
 STRUCTURED = {r.name: r for r in ff.readers()}
 
 def verdict(tally: ff.Tally) -> None:
-    """Fail on a failure of no known class; xfail (naming the classes) on known ones."""
-    unknown = [f for f in tally.failures if ff.owner(f) is None]
-    assert not unknown, "\n".join(str(f) for f in unknown[:5])
-    if tally.failures:
-        classes = sorted({f"{ff.owner(f)} ({f.reader} {f.kind}: {f.detail})" for f in tally.failures})
-        pytest.xfail(f"{len(tally.failures)} failures of known classes: " + "; ".join(classes[:8]))
+    """Fail on any failure, naming the first few (and, were one of an open issue's part, its owner)."""
+    assert not tally.failures, "\n".join(f"{f} [{ff.owner(f) or 'no owner'}]" for f in tally.failures[:5])
 
 
 # --- the structure-aware fuzzer --------------------------------------------------------------
@@ -158,13 +153,14 @@ def test_the_harness_passes_a_one_line_refusal_and_a_clean_acceptance(tmp_path):
     assert tally.failures == [] and (tally.refused, tally.accepted) == (1, 1)
 
 
-def test_known_classes_are_specific():
-    """A class of no owner (an estimator's NaN on a config, a traceback in the estimator code)
-    is not excused."""
-    assert ff.owner(ff.Failure("config", "m", "nonfinite", "accepted: non-finite angles", "")) is None
-    assert ff.owner(ff.Failure("config", "m", "traceback", "KeyError in estimator/climber/config.py:from_dict", "")) is None
-    assert ff.owner(ff.Failure("frames_csv", "m", "changed", "reading changed an input", "")) is None
-    assert ff.owner(ff.Failure("config", "m", "traceback", "RecursionError in tomlfile.py:read_toml", "")) is not None
+def test_no_failure_class_is_excused():
+    """Issue 26's classes are fixed: a failure of any of them, an estimator's NaN or an
+    input changed, fails the suite (KNOWN is empty)."""
+    for f in (ff.Failure("config", "m", "nonfinite", "accepted: non-finite angles", ""),
+              ff.Failure("config", "m", "traceback", "RecursionError in tomlfile.py:read_toml", ""),
+              ff.Failure("hall_of_fame", "m", "traceback", "MemoryError in search/folder.py:read_csv", ""),
+              ff.Failure("align", "m", "message", "not one line naming the file", "")):
+        assert ff.owner(f) is None
 
 
 # --- the byte-level harness ------------------------------------------------------------------
