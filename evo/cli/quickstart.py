@@ -1,7 +1,8 @@
 """``evo quickstart``: the main job in miniature, on built-in defaults — a short evolution
 across regimes, the tuned config exported, and the compare report (thesis: "Finding optimal
 algorithm settings"; SPEC §6). It chains ``evo evolve``, ``evo export`` and ``evo compare``
-with small sizes, so it finishes in about 95 s on 2 idle cores (the first run also compiles: 185 s).
+with small sizes, so it finishes in about 50-95 s on 2 idle cores, by machine (the first run also
+compiles: 115-185 s).
 
 The family it tunes is the one that wins on the held-out sets (issue 11: "the better family
 by regime becomes what evo quickstart ... recommend[s]"): the Kalman filter with its
@@ -27,10 +28,11 @@ from evo.errors import EvoError
 
 MARKER = ".evo-quickstart"
 #: Measured wall seconds of the default quickstart on two idle cores (docs/benchmarks.md
-#: "Quickstart"): its steps with the compiled code cached, and what a first run adds to compile
-#: (the kalman figures of 2026-12-22: 95 s cached, 185 s with numba's cache empty).
-MEASURED_S = {"kalman": 95.0, "climber": 47.0}
-COMPILE_S = 90.0
+#: "Quickstart"), as (fastest, slowest) of the machines it was timed on: its steps with the
+#: compiled code cached, and what a first run adds to compile (2026-12-22: the kalman
+#: quickstart 52 and 95 s cached, 114 and 185 s with numba's cache empty).
+MEASURED_S = {"kalman": (52.0, 95.0), "climber": (26.0, 47.0)}
+COMPILE_S = {"kalman": (62.0, 90.0), "climber": (35.0, 35.0)}
 #: The defaults those were measured with: the expected time scales with their product.
 DEFAULT_SIZE = 12 * 12 * 20.0
 #: The search space of the default family: the kalman deviations on the hypothesis bank.
@@ -54,8 +56,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "every held-out regime, docs/model.md)")
     # 12: for the climber, the niche strategy's first 4 generations are its warm-up (2 per niche),
     # whose best was a hand-set seed; with 12 it beat static_smooth on heldout fast, medium and
-    # slow (47 s in all). The kalman bank's run beats it raw on every held-out set (95 s with the
-    # compiled code cached, 185 s in a fresh clone, whose first run compiles), but its best is
+    # slow (26-47 s in all). The kalman bank's run beats it raw on every held-out set (52-95 s with
+    # the compiled code cached, 114-185 s in a fresh clone, whose first run compiles), but its best is
     # the space's seed: 12 generations on these small sets found nothing better (docs/model.md).
     p.add_argument("--generations", type=int, default=12, help="generations to evolve (default: 12)")
     p.add_argument("--population", type=int, default=12, help="individuals per generation (default: 12)")
@@ -113,24 +115,31 @@ def _restore(out: Path, old: Path | None) -> None:
         old.parent.rmdir()
 
 
-def expected_seconds(args: argparse.Namespace) -> float:
-    """Roughly how long the steps take on two idle cores with the code compiled: the measured
-    default scaled by generations × population × seconds per scenario, and by 2 / n_jobs."""
+def expected_seconds(args: argparse.Namespace) -> tuple[float, float]:
+    """Roughly how long the steps take on two idle cores with the code compiled, (fastest,
+    slowest machine): the measured default scaled by generations × population × seconds per
+    scenario, and by 2 / n_jobs."""
     size = args.generations * args.population * args.duration / DEFAULT_SIZE
-    return MEASURED_S[args.estimator] * size * 2.0 / max(1, min(args.n_jobs, 2))
+    scale = size * 2.0 / max(1, min(args.n_jobs, 2))
+    lo, hi = MEASURED_S[args.estimator]
+    return lo * scale, hi * scale
+
+
+def _span(lo: float, hi: float) -> str:
+    return f"{lo:.0f}" if round(lo) == round(hi) else f"{lo:.0f}–{hi:.0f}"
 
 
 def plan(args: argparse.Namespace, out: Path) -> str:
     """What the quickstart is about to do, and how long it should take (said before it starts)."""
     family = ("the Kalman filter with its hypothesis bank" if args.estimator == "kalman"
               else "the thesis's hill climber")
-    est = expected_seconds(args)
+    est, compile_s = _span(*expected_seconds(args)), _span(*COMPILE_S[args.estimator])
     return (f"evo quickstart: evolving {family} for {args.generations} generations of {args.population} "
             f"candidates on one {args.duration:g}-s scenario of each regime ({args.n_jobs} worker process"
             f"{'es' if args.n_jobs != 1 else ''}), then exporting the best to {out / 'tuned.toml'} and comparing it "
             f"with the baselines and the thesis's hand-set configs on held-out scenarios ({out / 'report'}).\n"
-            f"Expected: about {est:.0f} s on two idle cores, {COMPILE_S:.0f} s more on the first run (it compiles "
-            f"the estimator); longer on a busy machine. Each generation prints a line (a bar on a terminal).")
+            f"Expected: about {est} s on two idle cores (by machine), {compile_s} s more on the first run (it "
+            f"compiles the estimator); longer on a busy machine. Each generation prints a line (a bar on a terminal).")
 
 
 def _compile_part(part: str) -> None:
