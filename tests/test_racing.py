@@ -231,7 +231,7 @@ def test_racing_cannot_change_on_resume(tmp_path, capsys):
 def test_the_side_by_side_benchmark_counts_the_frames_a_raced_run_scored(tmp_path):
     from bench_scripts import load_bench
 
-    bench = load_bench("racing_runs")
+    bench = load_bench("studies/racing_runs")
     assert main(_evolve(tmp_path, "h", "--racing", "halving", "--n-jobs", "1")) == 0
     assert main(_evolve(tmp_path, "u", "--n-jobs", "1", "--racing", "off")) == 0
     rows = _rows(tmp_path / "h" / "evaluations.csv")
