@@ -137,6 +137,12 @@ def check_workers(client: Any, expected: str) -> None:
                           f"install the same evo on every worker machine (docs/cluster.md)")
 
 
+def check_scheduler(backend: str, scheduler: str | None) -> None:
+    """A scheduler address goes with the dask backend only (one error otherwise)."""
+    if scheduler and backend != "dask":
+        raise ConfigError(f"--scheduler needs --backend dask (scheduler {scheduler!r}, backend {backend!r})")
+
+
 class Evaluator:
     """Scores configurations over fixed scenarios, in parallel; use as a context manager.
 
@@ -154,8 +160,7 @@ class Evaluator:
         if not specs:
             raise ConfigError("an evaluator needs at least one scenario")
         check_fields({"aggregate": aggregate, "backend": backend, "n_jobs": n_jobs}, EVALUATOR_CONSTRAINTS)
-        if scheduler and backend != "dask":
-            raise ConfigError("--scheduler needs --backend dask")
+        check_scheduler(backend, scheduler)
         self.specs = tuple(specs)
         self.objective = Objective.parse(objective) if isinstance(objective, str) else objective
         self.aggregate = aggregate

@@ -30,7 +30,7 @@ from evo.fitness.scenario import ScenarioSpec, check_frames
 from evo.fitness.scenarios import check_set, scenario_set, split_set
 from evo.schema import Interval, IsBool, Matches, OneOf, check_fields, show
 from evo.search.base import Strategy, plain, resolve_params
-from evo.search.parallel import BACKENDS
+from evo.search.parallel import BACKENDS, check_scheduler
 from evo.search.racing import RACING_CONSTRAINTS, Racing
 from evo.search.registry import DEFAULT_STRATEGY, get_strategy
 
@@ -146,9 +146,7 @@ class RunSettings:
             raise ConfigError(f"--generations {self.generations} is too small for the validation schedule "
                               f"(--validation-every {self.validation_every}): give at least {self.validation_every} "
                               f"generations, or a smaller --validation-every")
-        if self.scheduler and self.backend != "dask":  # refused here, so a settings file's is named
-            raise ConfigError(f"--scheduler needs --backend dask (scheduler {show(self.scheduler)}, backend "
-                              f"{show(self.backend)})")
+        check_scheduler(self.backend, self.scheduler)  # here too, so a settings file's is named
         if self.validation_patience and not self.validation:
             raise ConfigError("--validation-patience goes with --validation N (the number of validation scenarios "
                               "per regime)")
