@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -186,10 +186,11 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--count and --draws must be at least 1, --duration positive")
 
     from evo.api import load_config
+    from evo.presets import presets
 
     names = GYRO if args.gyro else PLAIN
-    configs = {k: load_config(v if v in ("real-motion", "mixed", "slow", "climber", "gyro") else ROOT / v)
-               for k, v in names.items()}
+    shipped = presets()
+    configs = {k: load_config(v if v in shipped else ROOT / v) for k, v in names.items()}
     sims = {r: fresh_specs(r, args.count, args.duration) for r in REGIMES}
     clips = mocap_specs(args.draws)
     if args.gyro:
