@@ -32,8 +32,8 @@ READERS = {r.name: r for r in readers()}
 STRUCTURED = {r.name: r for r in ff.readers()}
 
 def verdict(tally: ff.Tally) -> None:
-    """Fail on any failure, naming the first few (and, were one of an open issue's part, its owner)."""
-    assert not tally.failures, "\n".join(f"{f} [{ff.owner(f) or 'no owner'}]" for f in tally.failures[:5])
+    """Fail on any failure, naming the first few."""
+    assert not tally.failures, "\n".join(str(f) for f in tally.failures[:5])
 
 
 # --- the structure-aware fuzzer --------------------------------------------------------------
