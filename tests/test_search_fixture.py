@@ -37,6 +37,22 @@ def evolve(runs: Path, name: str, *extra: str, generations: str | None = None) -
     return ["evolve", "--name", name, *args, "--space", str(SPACE), "--runs-dir", str(runs), "--quiet", *extra]
 
 
+def killed_then_resumed(runs: Path, name: str, point: str, *extra: str, quiet: bool = True
+                        ) -> subprocess.CompletedProcess:
+    """``evo evolve`` of the fixture run ``name`` (with ``extra``) SIGKILLed at ``point``
+    (``after-hall:2``, ...) in its own process, then ``evolve --resume`` of its folder, which
+    must succeed; the resume's completed process."""
+    import os
+
+    cmd = [sys.executable, "-m", "evo.cli", *evolve(runs, name, *extra)]
+    proc = subprocess.run(cmd, env={**os.environ, "EVO_KILL_AT": point}, capture_output=True)
+    assert proc.returncode == -9, proc.stderr.decode()
+    res = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--resume", str(runs / name),
+                          *(["--quiet"] if quiet else [])], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    return res
+
+
 def without_time(path: Path) -> list[list[str]]:
     rows = list(csv.reader(path.open()))
     i = rows[0].index("elapsed_s")
@@ -68,14 +84,8 @@ def test_a_dask_local_cluster_writes_the_fixture_bytes(tmp_path):
 
 @pytest.mark.parametrize("point", POINTS)
 def test_sigkill_at_each_write_point_then_resume_writes_the_fixture_bytes(tmp_path, point):
-    cmd = [sys.executable, "-m", "evo.cli", *evolve(tmp_path, "ga-fast", "--n-jobs", "1")]
-    proc = subprocess.run(cmd, env={**__import__("os").environ, "EVO_KILL_AT": f"{point}:2"}, capture_output=True)
-    assert proc.returncode == -9, proc.stderr.decode()
-    folder = tmp_path / "ga-fast"
-    res = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--resume", str(folder), "--quiet"],
-                         capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
-    assert_matches_fixture(folder, "ga-fast")
+    killed_then_resumed(tmp_path, "ga-fast", f"{point}:2", "--n-jobs", "1")
+    assert_matches_fixture(tmp_path / "ga-fast", "ga-fast")
 
 
 def test_a_format_1_folder_converts_and_continues_exactly(tmp_path, capsys):

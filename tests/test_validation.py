@@ -7,9 +7,6 @@ entry best on validation, and the bad input of issue 28 is one line."""
 from __future__ import annotations
 
 import csv
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +19,7 @@ from evo.search.folder import RunFolder
 from evo.search.parallel import Evaluator
 from evo.search.validation import read_validation, validation_pick, validation_specs
 
-from test_search_fixture import assert_matches_fixture, evolve, without_time
+from test_search_fixture import assert_matches_fixture, evolve, killed_then_resumed, without_time
 
 VALIDATE = ("--validation", "2", "--validation-every", "2")
 
@@ -72,13 +69,8 @@ def test_two_workers_write_the_same_validation_file(validated, tmp_path):
 
 @pytest.mark.parametrize("point", ["after-hall:2", "after-validation:2", "after-checkpoint:2", "after-validation:4"])
 def test_sigkill_then_resume_writes_the_same_validation_file(validated, tmp_path, point):
-    cmd = [sys.executable, "-m", "evo.cli", *evolve(tmp_path, "ga-fast", "--n-jobs", "1", *VALIDATE)]
-    proc = subprocess.run(cmd, env={**os.environ, "EVO_KILL_AT": point}, capture_output=True)
-    assert proc.returncode == -9, proc.stderr.decode()
+    killed_then_resumed(tmp_path, "ga-fast", point, "--n-jobs", "1", *VALIDATE)
     folder = tmp_path / "ga-fast"
-    res = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--resume", str(folder), "--quiet"],
-                         capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
     assert_matches_fixture(folder, "ga-fast")
     assert (folder / "validation.csv").read_bytes() == (validated / "validation.csv").read_bytes()
 
@@ -215,14 +207,9 @@ def test_patience_stops_the_run_where_the_pick_stopped_improving_and_changes_not
 def test_a_run_killed_at_its_validation_stop_resumes_to_the_same_stop(patient, tmp_path, point):
     _, stopped = patient
     gens = len((stopped / "history.csv").read_text().splitlines()) - 1
-    cmd = [sys.executable, "-m", "evo.cli", *evolve(tmp_path, "ga-fast", "--n-jobs", "1", *PATIENT,
-                                                     "--validation-patience", "2")]
-    proc = subprocess.run(cmd, env={**os.environ, "EVO_KILL_AT": f"{point}:{gens}"}, capture_output=True)
-    assert proc.returncode == -9, proc.stderr.decode()
+    res = killed_then_resumed(tmp_path, "ga-fast", f"{point}:{gens}", "--n-jobs", "1", *PATIENT,
+                              "--validation-patience", "2", quiet=False)
     folder = tmp_path / "ga-fast"
-    res = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--resume", str(folder)],
-                         capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
     assert "validation: no better validation score" in res.stdout
     for name in ("evaluations.csv", "hall_of_fame.csv", "best.toml", "validation.csv"):
         assert (folder / name).read_bytes() == (stopped / name).read_bytes(), name
