@@ -26,7 +26,10 @@ tool gets the same parallelism. Nobody gets the hand-set seeds. Peers (``pip ins
   default strategy with the hand-set seeds in its first generation and the default racing
   (successive halving over the training scenarios, keep 0.5), on the benchmark's training
   set. A candidate raced out counts as one evaluation and is recorded as ``inf`` (its
-  ranking key is not a score).
+  ranking key is not a score). ``default:refresh=K`` adds ``evo evolve --refresh K`` (fresh
+  training draws every K generations; the hall's re-evaluations count in the budget, and its
+  training score is its train pick's on the training set the others had); ``default:spread=L``
+  trains on ``positions_mae+Lsd`` (the stability term).
 
 **Held-out score** (issue 28 item 1): after each run, its best config by training score, and
 for evo's strategies the hall of fame's top ``--top`` (distinct configs, by training score),
@@ -67,6 +70,7 @@ import math
 import sys
 import time
 import warnings
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable, NamedTuple
 
@@ -77,6 +81,7 @@ from evo.estimator.climber.space import ClimberSpace
 from evo.fitness.scenarios import scenario_set
 from evo.search.parallel import Evaluator
 from evo.search.racing import Racing, race
+from evo.search.refresh import Draws
 from evo.search.registry import DEFAULT_STRATEGY, STRATEGIES
 
 PEERS = ("tpe", "optuna-cma", "pycma", "de")
@@ -84,9 +89,10 @@ PEERS = ("tpe", "optuna-cma", "pycma", "de")
 DEFAULT = "default"
 DEFAULT_RACING = Racing("halving", 0.5)
 FIELDS = ("strategy", "regime", "seed", "count", "duration", "evaluations", "wall_s", "best", "scores",
-          "top", "validation", "heldout", "mocap")
-#: The sets a run's top configs are scored on: row fields, built by :meth:`JudgeSets.specs`.
-JUDGED = ("validation", "heldout", "mocap")
+          "top", "validation", "heldout", "mocap", "train")
+#: The sets a run's top configs are scored on: row fields, built by :meth:`JudgeSets.specs`
+#: and :meth:`JudgeSets.with_train` (older files have no "train": read as empty).
+JUDGED = ("validation", "heldout", "mocap", "train")
 
 
 class Budget(Exception):
@@ -99,13 +105,14 @@ class Tracker:
     def __init__(self, space: ClimberSpace, evaluator: Evaluator, budget: int) -> None:
         self.space, self.evaluator, self.budget = space, evaluator, budget
         self.scores: list[float] = []
+        self.rescored = 0                 # re-evaluations on a new training draw (refresh): spent, not scores
         self.best_genome: np.ndarray | None = None
         self.best = math.inf
         self.top: list[np.ndarray] = []   # evo strategies: the hall of fame at the end, best first
 
     @property
     def left(self) -> int:
-        return self.budget - len(self.scores)
+        return self.budget - len(self.scores) - self.rescored
 
     def genomes(self, genomes: list[np.ndarray]) -> list[float]:
         """Scores of the first ``left`` genomes (the rest of a batch past the budget is not run)."""
@@ -152,21 +159,32 @@ def run_evo(name: str, seed: int, t: Tracker, batch: int, top: int = 5) -> None:
     t.top = [np.asarray(e.genome, float) for e in s.hall.entries[:top]]
 
 
-def run_default(seed: int, t: Tracker, batch: int, top: int = 5) -> None:
+def run_default(seed: int, t: Tracker, batch: int, top: int = 5, refresh: int = 0, spread: float = 0.0) -> None:
     """What ``evo evolve`` does with nothing set: the default strategy with the hand-set
     seeds, each generation raced (successive halving) over the training scenarios as
-    :func:`evo.search.run.build_loop` races it; the budget counts every candidate asked."""
+    :func:`evo.search.run.build_loop` races it; the budget counts every candidate asked.
+    ``refresh`` > 0: ``evo evolve --refresh`` (fresh training draws every that many
+    generations, :class:`evo.search.refresh.Draws`); its re-evaluations count in the budget.
+    ``spread`` > 0: the stability term (``--objective positions_mae+<spread>sd``) in the
+    training score; the judged scores stay the plain objective."""
     s = STRATEGIES[DEFAULT_STRATEGY](t.space.genes, seed=seed, key=t.space.key, seeds=t.space.seeds(),
                                      **hall_size(top))
     ev = t.evaluator
-    frames = ev.spec_frames()
-    labels, groups = [x.label for x in ev.specs], [x.group for x in ev.specs]
+    draws = Draws(ev.specs, refresh)
+    objective = replace(ev.objective, spread=float(spread))
+
+    def score_on(genomes: list, specs: list) -> list[float]:
+        t.rescored += len(genomes)
+        return [r.score for r in ev.evaluate_on([t.space.decode(x) for x in genomes], specs, objective)]
+
     while t.left > 0:
         n = min(s.batch_size, t.left) if s.batch_sizes == "generation" else min(batch, t.left)
         g = s.ask(n)
         configs = [t.space.decode(x) for x in g]
-        results = race(len(configs), labels, groups, frames, ev.score_tasks(configs), ev.objective, ev.aggregate,
-                       DEFAULT_RACING, s.hall.bar)
+        specs = draws.before(s, score_on)
+        labels, groups = [x.label for x in specs], [x.group for x in specs]
+        results = race(len(configs), labels, groups, ev.spec_frames(specs), ev.score_tasks(configs, specs),
+                       objective, ev.aggregate, DEFAULT_RACING, s.hall.bar)
         keys, complete = [r.score for r in results], [r.complete for r in results]
         s.tell(g, keys, complete)
         t.record(g, [k if c else math.inf for k, c in zip(keys, complete)])
@@ -240,8 +258,8 @@ def search_case(name: str, seed: int, space: ClimberSpace, evaluator: Evaluator,
     """One search of ``budget`` evaluations: its scores in order, best genome and top genomes
     (evo's strategies: the hall of fame's first ``top``; the others: the best alone)."""
     t = Tracker(space, evaluator, budget)
-    if name == DEFAULT:
-        run_default(seed, t, batch, top)
+    if evo_variant(name)[0] == DEFAULT:
+        run_default(seed, t, batch, top, **evo_variant(name)[1])
     elif evo_variant(name)[0] in STRATEGIES:
         run_evo(name, seed, t, batch, top)
     else:
@@ -270,6 +288,11 @@ class JudgeSets(NamedTuple):   # not a dataclass: the tests load this script wit
                "heldout": scenario_set("heldout", regime, count=self.heldout_count, duration=self.heldout_duration),
                "mocap": scenario_set("mocap") if self.mocap else []}
         return out
+
+    def with_train(self, specs: dict[str, list], train: list) -> dict[str, list]:
+        """``specs`` and the training set itself: a search with fresh draws (refresh) saw other
+        scenarios too, so its training score is its top configs' on the set the others had."""
+        return {"train": list(train), **specs}
 
 
 def judge(space: ClimberSpace, evaluator: Evaluator, top: list[np.ndarray], sets: dict[str, list]) -> dict[str, list[float]]:
@@ -336,14 +359,14 @@ def run_all(strategies: list[str], regimes: list[str], seeds: int, budget: int, 
     ``judge_sets`` (None: not judged); all rows of ``out/results.csv``."""
     path = out / "results.csv"
     rows = read_rows(path)
-    done = {case_key(r) for r in rows if len(r["scores"]) >= budget}
+    done = {case_key(r) for r in rows if int(r["evaluations"]) >= budget}   # with refresh: scores + re-scores
     space = ClimberSpace()
     for regime in regimes:
         specs = scenario_set("train", regime, count=count, duration=duration)
         todo = [(n, s) for s in range(seeds) for n in strategies if (n, regime, s, count, float(duration)) not in done]
         if not todo:
             continue
-        sets = judge_sets.specs(regime, duration) if judge_sets else {}
+        sets = judge_sets.with_train(judge_sets.specs(regime, duration), specs) if judge_sets else {}
         with Evaluator(specs, n_jobs=n_jobs) as ev:
             for name, seed in todo:
                 t0 = time.perf_counter()
@@ -351,7 +374,7 @@ def run_all(strategies: list[str], regimes: list[str], seeds: int, budget: int, 
                 wall = round(time.perf_counter() - t0, 2)   # the search alone, not the judging
                 scores = t.scores
                 row = {"strategy": name, "regime": regime, "seed": seed, "count": count, "duration": float(duration),
-                       "evaluations": len(scores), "wall_s": wall, "best": min(scores), "scores": scores,
+                       "evaluations": len(scores) + t.rescored, "wall_s": wall, "best": min(scores), "scores": scores,
                        "top": [list(map(float, g)) for g in t.top], **judge(space, ev, t.top, sets)}
                 rows = [r for r in rows if case_key(r) != case_key(row)] + [row]
                 write_rows(path, rows)
@@ -406,6 +429,12 @@ def pick(r: dict) -> int:
     return int(np.argmin(v)) if len(v) == len(r.get("heldout") or []) and v else 0
 
 
+def train_score(r: dict) -> float:
+    """A run's training score: its train pick's score on the training set (judged), or, for
+    rows judged before that was, its best score (the same for a search that saw no other draw)."""
+    return r["train"][0] if r.get("train") else min(r["scores"])
+
+
 def heldout_summary(rows: list[dict], strategies: list[str], regimes: list[str], reference: str) -> list[list]:
     """Rows of (regime, strategy, runs, train mean, held-out mean, median, q1, q3, p vs
     reference on held-out, better, mocap mean, validation pick's held-out mean and mocap mean,
@@ -425,7 +454,7 @@ def heldout_summary(rows: list[dict], strategies: list[str], regimes: list[str],
             p, better = (math.nan, "") if n == reference or not held.get(reference) else \
                 paired_by_seed(held[reference], held[n], reference, n)
             mean = lambda xs: float(np.mean(xs)) if len(xs) else math.nan  # noqa: E731
-            table.append([regime, n, len(rs), mean([min(r["scores"]) for r in rs]), h.mean(), med, q1, q3, p, better,
+            table.append([regime, n, len(rs), mean([train_score(r) for r in rs]), h.mean(), med, q1, q3, p, better,
                           mean([r["mocap"][0] for r in rs if r.get("mocap")]),
                           mean([r["heldout"][pick(r)] for r in rs]),
                           mean([r["mocap"][pick(r)] for r in rs if r.get("mocap")]),
@@ -500,7 +529,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         print(f"peers: --budgets must be integers, got {args.budgets!r}", file=sys.stderr)
         return 2
-    unknown = [s for s in strategies if evo_variant(s)[0] not in STRATEGIES and s not in (*PEERS, DEFAULT)]
+    unknown = [s for s in strategies if evo_variant(s)[0] not in (*STRATEGIES, DEFAULT) and s not in PEERS]
     if (unknown and not args.report_only) or not budgets or budgets[0] < 1:
         print(f"peers: unknown strategy {unknown} (known: {', '.join([DEFAULT, *STRATEGIES, *PEERS])}) or bad budgets",
               file=sys.stderr)

@@ -21,7 +21,7 @@ from evo.search.settings import EXECUTION, RUN_REGIMES, RunSettings
 #: Run settings given by flags of the same name.
 RUN_FLAGS = ("estimator", "regime", "seed", "objective", "aggregate", "scenarios_count", "scenario_duration",
              "scenario_set", "logs_dir", "strategy", "generations", "time_budget", "stagnation", "n_jobs", "backend", "scheduler",
-             "racing", "racing_keep", "validation", "validation_every", "validation_patience")
+             "racing", "racing_keep", "validation", "validation_every", "validation_patience", "refresh")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -81,6 +81,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--validation-patience", type=int, metavar="K",
                    help="stop once K validation points in a row found no better validation score (default: 0, "
                         "never; a resume may change it)")
+    p.add_argument("--refresh", type=int, metavar="K",
+                   help="draw the training scenarios afresh (new seeds, same set) every K generations, scoring the "
+                        "hall of fame again on each new draw (default: 0, off; docs/search.md 'Refresh')")
     p.add_argument("--n-jobs", type=int, help="worker processes (default: 2)")
     p.add_argument("--backend", help=f"{', '.join(BACKENDS)} (default: loky)")
     p.add_argument("--scheduler", metavar="ADDR", help="dask scheduler address (with --backend dask; "

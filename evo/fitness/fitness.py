@@ -20,7 +20,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from evo.errors import ConfigError
-from evo.schema import OneOf, check_value
+from evo.schema import Interval, OneOf, check_value
 from evo.estimator.registry import estimate
 from evo.fitness.aligned import ALIGNED_QUANTITIES, WINDOW_S, AlignedSums, aligned_error_sums, canonical_quantity
 from evo.fitness.metrics import QUANTITIES, STATISTICS, ErrorSums, error_sums
@@ -29,6 +29,8 @@ from evo.fitness.scenario import Scenario, ScenarioSpec
 AGGREGATES: tuple[str, ...] = ("mean", "worst", "pooled")
 #: The one declaration of a valid aggregate (run settings, the evaluator, compare use it too).
 AGGREGATE = OneOf(AGGREGATES)
+#: The stability term's weight λ (an objective's ``spread``).
+SPREAD = Interval(0.0, 100.0)
 
 
 @dataclass(frozen=True)
@@ -37,20 +39,28 @@ class Objective:
     :data:`evo.fitness.aligned.ALIGNED_QUANTITIES`: per stream, per window of
     :data:`evo.fitness.aligned.WINDOW_S` or per frame) and ``statistic`` (mae, mse). The
     per-frame ones may be spelled ``frame_aligned_*``; they are kept under their old names
-    (``aligned_*``), which committed run settings use."""
+    (``aligned_*``), which committed run settings use.
+
+    ``spread`` (λ >= 0, spelled ``positions_mae+0.5sd``) is the stability term of issue 28: the
+    score becomes the aggregate plus λ times the standard deviation (population, ddof 0) of
+    the per-scenario objective values, so of two configs with the same mean the one steadier
+    across scenarios wins. Not a mean of non-negative terms: racing's exact bound refuses it."""
 
     quantity: str = "positions"
     statistic: str = "mae"
+    spread: float = 0.0
 
     def __post_init__(self) -> None:
         if isinstance(self.quantity, str):  # frame_aligned_* is aligned_*
             object.__setattr__(self, "quantity", canonical_quantity(self.quantity))
         check_value(self.quantity, OneOf((*QUANTITIES, *ALIGNED_QUANTITIES)), "objective quantity")
         check_value(self.statistic, OneOf(STATISTICS), "objective statistic")
+        check_value(self.spread, SPREAD, "objective spread")
 
     @property
     def name(self) -> str:
-        return f"{self.quantity}_{self.statistic}"
+        base = f"{self.quantity}_{self.statistic}"
+        return f"{base}+{self.spread:g}sd" if self.spread else base
 
     @property
     def aligned(self) -> bool:
@@ -59,11 +69,21 @@ class Objective:
 
     @staticmethod
     def parse(text: str) -> "Objective":
-        """"positions_mae", "tip_mse", "a2_mae", ..."""
-        quantity, _, statistic = text.rpartition("_")
+        """"positions_mae", "tip_mse", "a2_mae", ..., with a stability term "positions_mae+0.5sd"."""
+        head, plus, term = text.partition("+")
+        spread = 0.0
+        if plus:
+            try:
+                if not term.endswith("sd"):
+                    raise ValueError
+                spread = float(term[:-2])
+            except ValueError:
+                raise ConfigError(f"objective {text!r}: a stability term is +LAMBDA sd (e.g. positions_mae+0.5sd), "
+                                  f"got +{term}") from None
+        quantity, _, statistic = head.rpartition("_")
         if not quantity:
             raise ConfigError(f"objective must look like QUANTITY_STATISTIC (e.g. positions_mae), got {text!r}")
-        return Objective(quantity, statistic)
+        return Objective(quantity, statistic, spread)
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,8 +171,10 @@ def result_from_sums(sums: Sequence[ScenarioSums], objective: Objective = Object
     q, s = objective.quantity, objective.statistic
     group_scores = {g: v.value(q, s) for g, v in groups.items()}
     score = total.value(q, s) if aggregate == "pooled" else _aggregate(group_scores.values(), aggregate)
-    return FitnessResult(score=score, breakdown=breakdown, groups=group_scores,
-                         scenarios={k: v.value(q, s) for k, v in per.items()})
+    scenarios = {k: v.value(q, s) for k, v in per.items()}
+    if objective.spread:  # the stability term (an objective without one keeps its bits)
+        score = float(score + objective.spread * np.std(list(scenarios.values())))
+    return FitnessResult(score=score, breakdown=breakdown, groups=group_scores, scenarios=scenarios)
 
 
 def score_estimates(scenarios: Sequence[Scenario], estimates: Sequence[np.ndarray],

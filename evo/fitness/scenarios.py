@@ -54,6 +54,12 @@ LONG_DURATION = 301.0
 #: The seed of the bench's 30-minute stream (bench/gyro_long.py): in heldout-long's range, above its regimes'.
 BENCH_LONG_SEED = HELDOUT_LONG_SEED + 900
 VALIDATION_SEED = 30_000
+#: Fresh training draws (``evo evolve --refresh``): draw d >= 1 of a training scenario with
+#: seed s takes seed REFRESH_SEED + REFRESH_STRIDE * (d - 1) + (s - TRAIN_SEED), above every
+#: other range, so no draw shares a seed with another draw, a held-out or a validation set.
+REFRESH_SEED, REFRESH_STRIDE = 1_000_000, 10_000
+#: The sets whose scenarios a refresh can draw afresh (the others are fixed clips, sweeps or logs).
+REFRESHABLE: tuple[str, ...] = ("train", "train-noisy")
 #: The noise a training scenario has: 8-bit counts and the idle jitter the thesis saw.
 TRAIN_NOISE = NoiseSpec(quantise=True, idle_noise=0.7)
 #: Held-out noise: stronger idle noise, unit zero offsets and misplaced mounts.
@@ -277,6 +283,24 @@ def long_spec(seed: int, regime: str, duration: float, dt: float, index: int, na
     geometry = heldout_geometry(HELDOUT_GEOMETRIES[index % len(HELDOUT_GEOMETRIES)])
     return ScenarioSpec(seed=seed, regime=regime, duration=duration, dt=dt, jitter=0.1, noise=HELDOUT_NOISE,
                         geometry=geometry, name=name)
+
+
+def redrawn(specs: list[ScenarioSpec], draw: int) -> list[ScenarioSpec]:
+    """Draw ``draw`` of a training set (``evo evolve --refresh``): the same specs (regime,
+    duration, noise, gyros) with fresh seeds (:data:`REFRESH_SEED`) and names ending in
+    ``~<draw>``; draw 0 is the set itself."""
+    if draw == 0:
+        return list(specs)
+    if draw < 0:
+        raise ScenarioError(f"a training draw is 0 or more, got {draw}")
+    out = []
+    for s in specs:
+        offset = s.seed - TRAIN_SEED
+        if not 0 <= offset < REFRESH_STRIDE:
+            raise ScenarioError(f"scenario {s.label!r} (seed {s.seed}) is not of a training set; only "
+                                f"{' and '.join(REFRESHABLE)} are drawn afresh")
+        out.append(replace(s, seed=REFRESH_SEED + REFRESH_STRIDE * (draw - 1) + offset, name=f"{s.label}~{draw}"))
+    return out
 
 
 def shared_seeds(a: list[Any], b: list[Any]) -> list[tuple[str, str]]:

@@ -27,7 +27,7 @@ import copy
 import json
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, ClassVar, Sequence
 
 import numpy as np
@@ -76,6 +76,8 @@ class Entry:
     generation: int
     index: int
     key: str
+    #: On how many training draws ``score`` is the mean (1 but with ``--refresh``).
+    draws: int = 1
 
 
 def exact_key(genome: Sequence[float]) -> str:
@@ -114,6 +116,18 @@ class HallOfFame:
             if len(self.entries) > self.size:
                 known.discard(self.entries.pop().key)
 
+    def rescore(self, scores: Sequence[float]) -> None:
+        """One more training draw's scores of the entries, in their order: each entry's score
+        becomes its mean over the draws it was scored on, and the hall is sorted again (stable:
+        ties keep the earlier order). A NaN score counts as +inf."""
+        if len(scores) != len(self.entries):
+            raise ValueError(f"rescore() needs one score per entry: {len(self.entries)} entries, {len(scores)} scores")
+        out = []
+        for e, s in zip(self.entries, scores):
+            s = math.inf if math.isnan(s) else float(s)
+            out.append(replace(e, score=(e.score * e.draws + s) / (e.draws + 1), draws=e.draws + 1))
+        self.entries = sorted(out, key=lambda e: e.score)
+
     @property
     def best(self) -> Entry | None:
         return self.entries[0] if self.entries else None
@@ -126,9 +140,13 @@ class HallOfFame:
     def state(self) -> list[list[Any]]:
         return [[e.score, list(e.genome), e.generation, e.index, e.key] for e in self.entries]
 
-    def load(self, state: list[Any]) -> None:
-        self.entries = [Entry(float(s), tuple(float(v) for v in g), int(gen), int(i), str(k))
-                        for s, g, gen, i, k in state]
+    def draws(self) -> list[int]:
+        return [e.draws for e in self.entries]
+
+    def load(self, state: list[Any], draws: Sequence[int] | None = None) -> None:
+        draws = [1] * len(state) if draws is None else list(draws)
+        self.entries = [Entry(float(s), tuple(float(v) for v in g), int(gen), int(i), str(k), int(d))
+                        for (s, g, gen, i, k), d in zip(state, draws)]
 
 
 def as_list(a: np.ndarray | None) -> list | None:
@@ -185,6 +203,7 @@ class Strategy(ABC):
         self.hall = HallOfFame(hall_of_fame, key)
         self.generation = 0          # completed ask/tell rounds
         self.evaluations = 0         # genomes told
+        self.reevaluations = 0       # genomes scored again on a new training draw (refresh)
         self._pending: np.ndarray | None = None
         self._setup()
 
@@ -232,6 +251,25 @@ class Strategy(ABC):
         self.generation += 1
         self.evaluations += len(g)
 
+    def refresh(self, score: Callable[[list[np.ndarray]], Sequence[float]]) -> int:
+        """The training scenarios were drawn afresh (``evo evolve --refresh``): score the hall
+        of fame again on them (each entry's score becomes its mean over the draws it has seen)
+        and whatever the strategy keeps with a score across generations (the GA's elites),
+        with ``score`` (genomes -> scores on the new draw). Returns how many genomes it scored;
+        they count in :attr:`reevaluations`, not :attr:`evaluations`."""
+        hall = [np.array(e.genome, dtype=float) for e in self.hall.entries]
+        own = [np.asarray(g, dtype=float) for g in self._refresh_genomes()]
+        if not hall and not own:
+            return 0
+        scores = [float(v) for v in score(hall + own)]
+        if len(scores) != len(hall) + len(own):
+            raise ValueError(f"refresh() needs one score per genome: {len(hall) + len(own)} genomes, {len(scores)} scores")
+        self.hall.rescore(scores[:len(hall)])
+        s = np.asarray(scores[len(hall):], dtype=float)
+        self._refreshed(np.where(np.isnan(s), np.inf, s))
+        self.reevaluations += len(scores)
+        return len(scores)
+
     @property
     def best(self) -> Entry | None:
         return self.hall.best
@@ -253,6 +291,7 @@ class Strategy(ABC):
             "pending": as_list(self._pending),
             "hall": self.hall.state(),
             "internal": self._internal_state(),
+            **({"reevaluations": self.reevaluations, "hall_draws": self.hall.draws()} if self.reevaluations else {}),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -265,7 +304,9 @@ class Strategy(ABC):
         self.generation = int(state["generation"])
         self.evaluations = int(state["evaluations"])
         self._pending = as_array(state["pending"])
-        self.hall.load(state["hall"])
+        # Written only by a run that refreshed its training draws (older checkpoints have neither).
+        self.reevaluations = int(state.get("reevaluations", 0))
+        self.hall.load(state["hall"], state.get("hall_draws"))
         self._load_internal_state(state["internal"])
 
     # for subclasses ---------------------------------------------------------------------
@@ -290,6 +331,14 @@ class Strategy(ABC):
     @abstractmethod
     def _internal_tell(self, genomes: np.ndarray, scores: np.ndarray) -> None:
         """Learn from the scores (NaN already mapped to +inf)."""
+
+    def _refresh_genomes(self) -> Sequence[np.ndarray]:
+        """Genomes the strategy keeps with a score across generations, to be scored again on
+        a new training draw (default: none; CMA-ES ranks each generation on its own)."""
+        return ()
+
+    def _refreshed(self, scores: np.ndarray) -> None:
+        """The new draw's scores of :meth:`_refresh_genomes`, in order."""
 
     def _internal_state(self) -> dict[str, Any]:
         return {}

@@ -202,6 +202,13 @@ def check_checkpoint_values(checkpoint: dict[str, Any], settings: Any, rf: RunFo
         if score < last:
             raise EvoError(f"{where}: score {show(score)} below the entry before it; the hall is kept sorted")
         last = score
+    if "reevaluations" in state or "hall_draws" in state:   # a run with --refresh
+        check_fields(state, {"reevaluations": COUNT}, f"{source}: strategy", EvoError)
+        draws = state.get("hall_draws")
+        if not (isinstance(draws, list) and len(draws) == len(hall)):
+            raise EvoError(f"{source}: strategy.hall_draws must hold one count per hall entry, got {show(draws)}")
+        for i, d in enumerate(draws):
+            check_value(d, Interval(1, math.inf, integer=True), f"{source}: strategy.hall_draws[{i}]", EvoError)
 
 
 def check_checkpoint_history(rf: RunFolder, checkpoint: dict[str, Any], source: str) -> None:

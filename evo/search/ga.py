@@ -9,8 +9,9 @@ Generational GA with elitism over a :class:`~evo.search.genes.GeneSpace`:
    selection, :func:`mixed_crossover` (SBX / uniform) with probability ``crossover_prob``,
    then :func:`mixed_mutation` (polynomial / resampling).
 3. ``tell`` forms the next population: the ``elite`` best of the old population (already
-   scored, never re-evaluated) plus the children, sorted best first (stable, so ties keep
-   their order and the result is deterministic).
+   scored, never re-evaluated, except on a new training draw of ``--refresh``) plus the
+   children, sorted best first (stable, so ties keep their order and the result is
+   deterministic).
 
 All randomness goes through ``self.rng``; the amount drawn per child is fixed, so the
 stream depends only on the seed and the scores told.
@@ -95,6 +96,18 @@ class GeneticAlgorithm(Strategy):
             pool_scores = np.concatenate([self.pop_scores[:k], scores])
         order = np.argsort(pool_scores, kind="stable")[: self.population]
         self.pop, self.pop_scores = pool[order].copy(), pool_scores[order].copy()
+
+    def _refresh_genomes(self) -> list[np.ndarray]:
+        # The elites are the only scores the next tell carries over from the old draw.
+        return [] if self.pop is None else list(self.pop[: min(self.elite, len(self.pop))])
+
+    def _refreshed(self, scores: np.ndarray) -> None:
+        if self.pop is not None and len(scores):
+            k = len(scores)
+            self.pop_scores = self.pop_scores.copy()
+            self.pop_scores[:k] = scores
+            order = np.argsort(self.pop_scores[:k], kind="stable")
+            self.pop[:k], self.pop_scores[:k] = self.pop[:k][order], self.pop_scores[:k][order]
 
     def _internal_state(self) -> dict[str, Any]:
         return {"pop": as_list(self.pop), "pop_scores": as_list(self.pop_scores)}

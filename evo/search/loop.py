@@ -71,12 +71,16 @@ class RunLoop:
         evaluate: genomes -> results (in order); a pure function of the genomes.
         termination: when to stop.
         callbacks: see :class:`Callback`.
+        track_hall: the best so far is the hall of fame's best rather than the lowest score
+            told: with ``--refresh`` scores of different draws are not comparable, and the
+            hall's is a mean over the draws its entries have seen (:mod:`evo.search.refresh`).
     """
 
     strategy: Strategy
     evaluate: Callable[[list[np.ndarray]], list[FitnessResult]]
     termination: Termination
     callbacks: Sequence[Callback] = ()
+    track_hall: bool = False
     elapsed: float = 0.0
     best_so_far: float = math.inf
     best_generation: int = -1
@@ -123,7 +127,12 @@ class RunLoop:
         # Racing: the statistics are of the fully scored (a stopped one's score is a ranking key).
         full = [s for s, c in zip(scores, complete) if c]
         stats = generation_stats(full) if full else (math.nan,) * 4
-        if stats[0] < self.best_so_far:
+        if self.track_hall:
+            best = self.strategy.best.score if self.strategy.best is not None else math.inf
+            if best < self.best_so_far:
+                self.best_generation = self.strategy.generation - 1
+            self.best_so_far = best  # may rise: a refresh scored the hall on a new draw
+        elif stats[0] < self.best_so_far:
             self.best_so_far, self.best_generation = stats[0], self.strategy.generation - 1
         self.last_generation_s = time.monotonic() - t0
         self.elapsed += self.last_generation_s

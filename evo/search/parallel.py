@@ -56,6 +56,11 @@ class WorkerLost(EvoError):
 _SCENARIOS: dict[tuple[str, str], Scenario] = {}
 
 
+#: Scenarios a process keeps: a run with --refresh meets new ones every few generations, and
+#: the oldest go first (a dict keeps insertion order).
+CACHE_SIZE = 256
+
+
 def cached_scenarios(specs: Sequence[Any]) -> list[Scenario]:
     """The simulated scenarios of ``specs``, from this process's cache."""
     out = []
@@ -63,6 +68,8 @@ def cached_scenarios(specs: Sequence[Any]) -> list[Scenario]:
         k = (spec.key(), spec.label)
         sc = _SCENARIOS.get(k)
         if sc is None:
+            while len(_SCENARIOS) >= CACHE_SIZE:
+                del _SCENARIOS[next(iter(_SCENARIOS))]
             sc = _SCENARIOS[k] = spec.simulate()
         out.append(sc)
     return out
@@ -245,23 +252,28 @@ class Evaluator:
         """The results of ``configs``, in their order."""
         return self._run(evaluate_one, [(c, self.specs, self.objective, self.aggregate) for c in configs])
 
-    def evaluate_on(self, configs: Sequence[Any], specs: Sequence[Any]) -> list[FitnessResult]:
+    def evaluate_on(self, configs: Sequence[Any], specs: Sequence[Any],
+                    objective: Objective | None = None) -> list[FitnessResult]:
         """The results of ``configs`` over other scenarios (a validation or held-out set) with
-        this evaluator's objective, aggregate and workers (no second pool)."""
+        this evaluator's aggregate and workers (no second pool) and its objective, or
+        ``objective``."""
         if not specs:
             raise ConfigError("an evaluation needs at least one scenario")
         specs = tuple(specs)
-        return self._run(evaluate_one, [(c, specs, self.objective, self.aggregate) for c in configs])
+        objective = self.objective if objective is None else objective
+        return self._run(evaluate_one, [(c, specs, objective, self.aggregate) for c in configs])
 
-    def score_tasks(self, configs: Sequence[Any]) -> Any:
+    def score_tasks(self, configs: Sequence[Any], specs: Sequence[Any] | None = None) -> Any:
         """A racing scorer (:data:`evo.search.racing.ScoreTasks`) of ``configs``: each task
-        (candidate, spec indices) gives that config's sums on those scenarios."""
+        (candidate, spec indices) gives that config's sums on those scenarios (of ``specs``,
+        default this evaluator's)."""
         aligned = self.objective.aligned
+        specs = self.specs if specs is None else tuple(specs)
 
         def run(tasks: list[tuple[int, list[int]]]) -> list[list[ScenarioSums]]:
-            return self._run(sums_one, [(configs[i], tuple(self.specs[k] for k in ks), aligned) for i, ks in tasks])
+            return self._run(sums_one, [(configs[i], tuple(specs[k] for k in ks), aligned) for i, ks in tasks])
         return run
 
-    def spec_frames(self) -> list[int]:
+    def spec_frames(self, specs: Sequence[Any] | None = None) -> list[int]:
         """Each scenario's number of frames (simulated here, once: milliseconds each)."""
-        return [len(sc) for sc in cached_scenarios(self.specs)]
+        return [len(sc) for sc in cached_scenarios(self.specs if specs is None else specs)]

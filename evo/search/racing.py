@@ -74,6 +74,14 @@ class Racing:
         return self.rule != "off"
 
 
+def check_bound(racing: Racing, objective: Objective) -> None:
+    """The exact bound holds for means of non-negative terms; a stability term (a standard
+    deviation, which a scenario not scored yet can lower) has none: one error."""
+    if racing.rule == "bound" and objective.spread:
+        raise ConfigError(f"--racing bound has no exact bound for an objective with a stability term "
+                          f"({objective.name}); use --racing halving or off")
+
+
 def rungs(groups: Sequence[str]) -> list[list[int]]:
     """Spec indices per rung: rung r holds the r-th scenario of every group, in spec order."""
     seen: dict[str, int] = {}
@@ -143,6 +151,7 @@ def race(n: int, spec_labels: Sequence[str], spec_groups: Sequence[str], spec_fr
     """
     if not racing.on:
         raise ConfigError("race() needs a racing rule other than 'off'")
+    check_bound(racing, objective)
     steps = rungs(spec_groups)
     aligned = objective.aligned
     cands = [_Candidate(i, {}) for i in range(n)]
@@ -189,4 +198,4 @@ def _results(cands: list[_Candidate], total_rungs: int) -> list[FitnessResult]:
     return [out[c.index] for c in cands]
 
 
-__all__ = ["RULES", "RACING_CONSTRAINTS", "MIN_KEEP", "Racing", "rungs", "lower_bound", "race"]
+__all__ = ["RULES", "RACING_CONSTRAINTS", "MIN_KEEP", "Racing", "check_bound", "rungs", "lower_bound", "race"]

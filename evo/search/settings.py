@@ -27,11 +27,11 @@ from evo.estimator.family import Codec
 from evo.estimator.registry import DEFAULT_FAMILY, default_space, get_family, space_from_dict
 from evo.fitness.fitness import AGGREGATE, Objective
 from evo.fitness.scenario import ScenarioSpec, check_frames
-from evo.fitness.scenarios import check_set, scenario_set, split_set
+from evo.fitness.scenarios import REFRESHABLE, check_set, scenario_set, split_set
 from evo.schema import Interval, IsBool, Matches, OneOf, check_fields, show
 from evo.search.base import Strategy, plain, resolve_params
 from evo.search.parallel import BACKENDS, check_scheduler
-from evo.search.racing import RACING_CONSTRAINTS, Racing
+from evo.search.racing import RACING_CONSTRAINTS, Racing, check_bound
 from evo.search.registry import DEFAULT_STRATEGY, get_strategy
 
 #: Version of the run-folder layout; a resume refuses any other (``evo convert-run`` converts 1).
@@ -53,11 +53,11 @@ DIGEST_BASELINE: dict[str, Any] = {
     "estimator": DEFAULT_FAMILY, "regime": "all", "scenario_set": "train", "scenarios_count": 3,
     "scenario_duration": 60.0, "dt": 0.03, "objective": "positions_mae", "aggregate": "mean",
     "strategy": "ga", "seed": 1, "seed_handset": True, "hall_of_fame": 10, "racing": "off",
-    "racing_keep": 0.5, "logs_dir": "", "validation": 0, "validation_every": 5,
+    "racing_keep": 0.5, "logs_dir": "", "validation": 0, "validation_every": 5, "refresh": 0,
 }
 #: Run settings added to run format 2 later, with the value a settings file without them means.
 ADDED_LATER: dict[str, Any] = {k: DIGEST_BASELINE[k] for k in ("racing", "racing_keep", "validation",
-                                                                "validation_every")}
+                                                                "validation_every", "refresh")}
 
 RUN_CONSTRAINTS = {
     "name": Matches(r"[A-Za-z0-9][A-Za-z0-9_.-]*", "must use letters, digits, '_', '-' and '.', no '/'"),
@@ -72,6 +72,7 @@ RUN_CONSTRAINTS = {
     "validation": Interval(0, 100_000, integer=True),
     "validation_every": Interval(1, 10**9, integer=True),
     "validation_patience": Interval(0, 10**9, integer=True),
+    "refresh": Interval(0, 10**9, integer=True),
     "generations": Interval(1, 10**9, integer=True),
     "time_budget": Interval(0.0, 1e12),
     "stagnation": Interval(0, 10**9, integer=True),
@@ -94,7 +95,8 @@ class RunSettings:
     fame on a validation set that picks what ``evo export`` takes (:mod:`evo.search.validation`;
     off by default: it changes nothing in the search); ``validation_patience`` (a stopping
     criterion, 0: never) ends the run once that many validation points in a row found no
-    better validation score. ``strategy_params``
+    better validation score. ``refresh`` (generations, 0: off) draws the training scenarios
+    afresh every that many generations (:mod:`evo.search.refresh`). ``strategy_params``
     holds the strategy's own parameters as given (name, value) pairs; ``space`` is None for
     the family's default space.
     """
@@ -118,6 +120,7 @@ class RunSettings:
     validation: int = 0
     validation_every: int = 5
     validation_patience: int = 0
+    refresh: int = 0
     generations: int = 60
     time_budget: float = 0.0
     stagnation: int = 15
@@ -140,12 +143,16 @@ class RunSettings:
         if (self.scenario_set == "logs") != bool(self.logs_dir):
             raise ScenarioError("--logs-dir goes with --scenarios logs, and --scenarios logs needs --logs-dir DIR")
         check_fields({f.name: getattr(self, f.name) for f in fields(self)}, RUN_CONSTRAINTS)
+        check_bound(self.race, Objective.parse(self.objective))
         if split_set(self.scenario_set)[0] not in ("mocap", "logs"):  # their clips and sessions set the length
             check_frames(self.scenario_duration, self.dt, "scenario_duration", ConfigError)
         if self.validation and self.generations < self.validation_every:
             raise ConfigError(f"--generations {self.generations} is too small for the validation schedule "
                               f"(--validation-every {self.validation_every}): give at least {self.validation_every} "
                               f"generations, or a smaller --validation-every")
+        if self.refresh and split_set(self.scenario_set)[0] not in REFRESHABLE:
+            raise ConfigError(f"--refresh {self.refresh}: the {self.scenario_set!r} set is fixed (clips, sweeps or "
+                              f"sessions); only {' and '.join(REFRESHABLE)} are drawn afresh")
         check_scheduler(self.backend, self.scheduler)  # here too, so a settings file's is named
         if self.validation_patience and not self.validation:
             raise ConfigError("--validation-patience goes with --validation N (the number of validation scenarios "
