@@ -29,6 +29,7 @@ from evo.search.settings import RunSettings, training_specs
 from test_search_fixture import FIXTURES, evolve, killed_then_resumed, without_time
 
 REFRESH = ("--refresh", "2", "--n-jobs", "1")
+RUN_FILES = ("evaluations.csv", "hall_of_fame.csv", "best.toml", "rescores.csv")
 
 
 def test_draws_keep_the_set_and_take_seeds_no_other_set_has():
@@ -137,11 +138,35 @@ def test_a_refreshed_run_scores_each_generation_on_its_draw_and_the_hall_on_all_
             assert score == pytest.approx(float(np.mean(each)), rel=1e-12, abs=0)
     scores = [float(r[1]) for r in list(csv.reader((refreshed / "hall_of_fame.csv").open()))[1:]]
     assert scores == [h[0] for h in hall] == sorted(scores)
+    # rescores.csv: one row per hall entry at each new draw (generation 3, draw 1 here)
+    rescored = list(csv.DictReader((refreshed / "rescores.csv").open()))
+    assert {(r["generation"], r["draw"]) for r in rescored} == {("3", "1")} and rescored
+
+
+def test_export_checks_a_refreshed_hall_against_its_rescores(refreshed, tmp_path, capsys):
+    from test_inputs import one_error_line
+
+    assert main(["export", str(refreshed), "-o", str(tmp_path / "a.toml")]) == 0
+    for edit, message in [
+        (lambda f: f.write_text(f.read_text().replace(f.read_text().splitlines()[1].rsplit(",", 1)[1], "0.001", 1)),
+         "is not an evaluation of"),
+        (lambda f: f.unlink(), "rescores.csv: missing"),
+        (lambda f: f.write_text("generation,draw\n"), "rescores.csv: line 1: not the columns"),
+        (lambda f: f.write_text(f.read_text() + "3,1,x,1,0.5\n"), "rescores.csv: line"),
+    ]:
+        folder = tmp_path / "r"
+        shutil.rmtree(folder, ignore_errors=True)
+        shutil.copytree(refreshed, folder)
+        edit(folder / "rescores.csv")
+        assert main(["export", str(folder), "-o", str(tmp_path / "b.toml")]) == 2
+        line = one_error_line(capsys, "export")
+        assert message in line, line
+        assert not (tmp_path / "b.toml").exists()
 
 
 def test_two_workers_write_the_same_refreshed_run(refreshed, tmp_path):
     assert main(evolve(tmp_path, "ga-fast", "--refresh", "2", "--n-jobs", "2")) == 0
-    for f in ("evaluations.csv", "hall_of_fame.csv", "best.toml"):
+    for f in RUN_FILES:
         assert (tmp_path / "ga-fast" / f).read_bytes() == (refreshed / f).read_bytes(), f
     assert without_time(tmp_path / "ga-fast" / "history.csv") == without_time(refreshed / "history.csv")
 
@@ -149,7 +174,7 @@ def test_two_workers_write_the_same_refreshed_run(refreshed, tmp_path):
 @pytest.mark.parametrize("point", ["after-checkpoint:2", "after-hall:3"])
 def test_sigkill_at_a_new_draw_then_resume_writes_the_same_run(refreshed, tmp_path, point):
     killed_then_resumed(tmp_path, "ga-fast", point, *REFRESH)
-    for f in ("evaluations.csv", "hall_of_fame.csv", "best.toml"):
+    for f in RUN_FILES:
         assert (tmp_path / "ga-fast" / f).read_bytes() == (refreshed / f).read_bytes(), f
     assert without_time(tmp_path / "ga-fast" / "history.csv") == without_time(refreshed / "history.csv")
 

@@ -80,6 +80,12 @@ class Entry:
     draws: int = 1
 
 
+def running_mean(mean: float, n: int, value: float) -> float:
+    """The mean of ``n`` values and one more: the one arithmetic the hall of fame and the
+    run-folder checks (evo/search/verify.py) use, so both get the same bits."""
+    return (mean * n + value) / (n + 1)
+
+
 def exact_key(genome: Sequence[float]) -> str:
     """The default meaning of a genome: its exact values."""
     return repr(tuple(float(v) for v in genome))
@@ -116,17 +122,20 @@ class HallOfFame:
             if len(self.entries) > self.size:
                 known.discard(self.entries.pop().key)
 
-    def rescore(self, scores: Sequence[float]) -> None:
+    def rescore(self, scores: Sequence[float]) -> list[tuple[int, int, float]]:
         """One more training draw's scores of the entries, in their order: each entry's score
-        becomes its mean over the draws it was scored on, and the hall is sorted again (stable:
-        ties keep the earlier order). A NaN score counts as +inf."""
+        becomes its mean over the draws it was scored on (:func:`running_mean`), and the hall
+        is sorted again (stable: ties keep the earlier order). A NaN score counts as +inf.
+        Returns (generation, index, score on the new draw) of each entry, in the old order."""
         if len(scores) != len(self.entries):
             raise ValueError(f"rescore() needs one score per entry: {len(self.entries)} entries, {len(scores)} scores")
-        out = []
+        out, told = [], []
         for e, s in zip(self.entries, scores):
             s = math.inf if math.isnan(s) else float(s)
-            out.append(replace(e, score=(e.score * e.draws + s) / (e.draws + 1), draws=e.draws + 1))
+            out.append(replace(e, score=running_mean(e.score, e.draws, s), draws=e.draws + 1))
+            told.append((e.generation, e.index, s))
         self.entries = sorted(out, key=lambda e: e.score)
+        return told
 
     @property
     def best(self) -> Entry | None:
@@ -204,6 +213,8 @@ class Strategy(ABC):
         self.generation = 0          # completed ask/tell rounds
         self.evaluations = 0         # genomes told
         self.reevaluations = 0       # genomes scored again on a new training draw (refresh)
+        #: the last refresh's hall scores, (generation, index, score), for rescores.csv
+        self.rescored: list[tuple[int, int, float]] = []
         self._pending: np.ndarray | None = None
         self._setup()
 
@@ -264,7 +275,7 @@ class Strategy(ABC):
         scores = [float(v) for v in score(hall + own)]
         if len(scores) != len(hall) + len(own):
             raise ValueError(f"refresh() needs one score per genome: {len(hall) + len(own)} genomes, {len(scores)} scores")
-        self.hall.rescore(scores[:len(hall)])
+        self.rescored = self.hall.rescore(scores[:len(hall)])
         s = np.asarray(scores[len(hall):], dtype=float)
         self._refreshed(np.where(np.isnan(s), np.inf, s))
         self.reevaluations += len(scores)

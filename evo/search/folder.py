@@ -48,7 +48,10 @@ CHECKPOINT_MAGIC = "EVOCKPT2"
 HISTORY_COLUMNS: tuple[str, ...] = ("generation", "evaluations", "best", "mean", "median", "worst",
                                     "elapsed_s", "best_so_far")
 FILES: tuple[str, ...] = ("settings.toml", "history.csv", "evaluations.csv", "hall_of_fame.csv", "best.toml",
-                          "checkpoint.json", ".lock", "validation.csv")
+                          "checkpoint.json", ".lock", "validation.csv", "rescores.csv")
+#: rescores.csv (a run with --refresh): each hall-of-fame entry's score on each new training
+#: draw, the entry named by where it was first evaluated (evo/search/refresh.py).
+RESCORE_COLUMNS: tuple[str, ...] = ("generation", "draw", "of_generation", "of_index", "score")
 LEGACY_CHECKPOINT = "checkpoint.pkl"
 
 

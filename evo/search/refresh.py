@@ -7,7 +7,7 @@ draw 0 is the run's training set, draw d >= 1 the same set (regimes, count, dura
 gyros) with fresh seeds (:func:`evo.fitness.scenarios.redrawn`). The fitness is then noisy
 from one draw to the next, and is handled as such: at the first generation of each new draw,
 before its candidates are told, :meth:`evo.search.base.Strategy.refresh` scores the hall of
-fame again on the new draw (each entry's score becomes its mean over the draws it has seen,
+fame again on the new draw (each score a row of ``rescores.csv``) (each entry's score becomes its mean over the draws it has seen,
 so an entry that was lucky on one draw sinks) and whatever the strategy carries over with a
 score (the GA's elites). ``evo export`` takes the hall's best by that mean.
 
@@ -24,6 +24,7 @@ import numpy as np
 
 from evo.fitness.scenarios import redrawn
 from evo.search.base import Strategy
+from evo.search.folder import csv_line
 
 #: Scores genomes on given scenarios: (genomes, specs) -> one score each.
 ScoreOn = Callable[[list[np.ndarray], Sequence[Any]], list[float]]
@@ -40,6 +41,8 @@ class Draws:
     def __init__(self, specs: Sequence[Any], refresh: int = 0) -> None:
         self.base, self.refresh = list(specs), int(refresh)
         self._cache: tuple[int, list[Any]] = (0, self.base)
+        #: the last refresh: (generation number, draw, (generation, index, score) per hall entry)
+        self.rescored: tuple[int, int, list[tuple[int, int, float]]] = (0, 0, [])
 
     def draw(self, generation: int) -> int:
         """The draw generation ``generation`` (0-based) is scored on."""
@@ -61,7 +64,16 @@ class Draws:
         specs = self.specs(self.draw(strategy.generation))
         if self.new_draw(strategy.generation):
             strategy.refresh(lambda genomes: score_on(genomes, specs))
+            self.rescored = (strategy.generation + 1, self.draw(strategy.generation), list(strategy.rescored))
         return specs
+
+    def rows(self, loop: Any, gen: Any) -> list[str]:
+        """rescores.csv's lines of generation ``gen`` (a :class:`evo.search.loop.Callback`
+        row function): the hall's scores on the draw that began with it, if one did."""
+        number, draw, told = self.rescored
+        if number != gen.number:
+            return []
+        return [csv_line([number, draw, g, i, s]) for g, i, s in told]
 
 
 __all__ = ["Draws", "ScoreOn"]

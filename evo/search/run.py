@@ -24,7 +24,7 @@ from evo.search.callbacks import (
     BREAKDOWN, Checkpoint, CsvLog, HallOfFameFiles, OnGeneration, ProgressBar, check_checkpoint,
     check_checkpoint_history, check_checkpoint_values, evaluation_rows, history_rows,
 )
-from evo.search.folder import FILES, HISTORY_COLUMNS, RunFolder, csv_line, evaluation_columns
+from evo.search.folder import FILES, HISTORY_COLUMNS, RESCORE_COLUMNS, RunFolder, csv_line, evaluation_columns
 from evo.search.loop import Callback, RunLoop
 from evo.search.operators.termination import any_of
 from evo.search.parallel import Evaluator
@@ -70,6 +70,8 @@ def create_run(settings: RunSettings, runs_dir: Path | str) -> Path:
                           csv_line(evaluation_columns(settings.space.genes.names, BREAKDOWN, groups,
                                                       settings.race.on)))
         atomic_write_text(rf.file("history.csv"), csv_line(HISTORY_COLUMNS))
+        if settings.refresh:
+            atomic_write_text(rf.file("rescores.csv"), csv_line(RESCORE_COLUMNS))
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)  # only what this call made
         raise
@@ -143,8 +145,11 @@ def build_loop(rf: RunFolder, settings: RunSettings, progress: bool = False,
     codec = settings.space
     evaluator = Evaluator(training_specs(settings), settings.objective, settings.aggregate, settings.n_jobs,
                           settings.backend, settings.scheduler or None)
+    draws = Draws(evaluator.specs, settings.refresh)
     logs = [CsvLog(rf, "evaluations.csv", evaluation_rows(_groups(settings), settings.race.on)),
             CsvLog(rf, "history.csv", history_rows)]
+    if settings.refresh:
+        logs.append(CsvLog(rf, "rescores.csv", draws.rows))
     callbacks: list[Callback] = [*logs, HallOfFameFiles(rf, settings)]
     if settings.validation:
         check_disjoint(settings)
@@ -160,7 +165,6 @@ def build_loop(rf: RunFolder, settings: RunSettings, progress: bool = False,
 
     racing = settings.race
     frames: dict[int, list[int]] = {}
-    draws = Draws(evaluator.specs, settings.refresh)
 
     def score_on(genomes: list, specs: list) -> list[float]:
         return [r.score for r in evaluator.evaluate_on([codec.decode(g) for g in genomes], specs)]

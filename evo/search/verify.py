@@ -10,7 +10,9 @@ types, ranks, finite scores and genomes inside the space in
   space or label them with another objective);
 - **hall of fame**: its scores never decrease by rank, and every row is an evaluation of
   evaluations.csv (the same generation, index, genome and score, bit for bit, as both are
-  written with ``repr``), so an edited score or genome is refused;
+  written with ``repr``), so an edited score or genome is refused; in a run with
+  ``--refresh`` the score may instead be the entry's mean over the draws it saw, recomputed
+  from rescores.csv with the hall's own arithmetic;
 - **best.toml**: the configuration of rank 1, decoded with the run's space, with rank 1's
   score in its provenance.
 
@@ -26,7 +28,8 @@ from dataclasses import replace
 from typing import Any
 
 from evo.errors import EvoError
-from evo.search.folder import RunFolder
+from evo.search.base import running_mean
+from evo.search.folder import RESCORE_COLUMNS, RunFolder
 
 __all__ = ["verified_hall", "check_settings_digest", "check_hall_against_evaluations", "check_rows_against_evaluations",
            "check_best_toml"]
@@ -73,6 +76,7 @@ def check_rows_against_evaluations(rf: RunFolder, settings: Any, rows: list[dict
     score_at = header.index("score")
     if len(genes) != len(names):
         raise EvoError(f"{rf.file('evaluations.csv')}: line 1: columns do not match the run's search space")
+    rescores = read_rescores(rf) if getattr(settings, "refresh", 0) else None
     found: set[tuple[int, int]] = set()
     for fields in table[1:]:
         try:
@@ -86,6 +90,13 @@ def check_rows_against_evaluations(rf: RunFolder, settings: Any, rows: list[dict
             same = float(fields[score_at]) == row["score"] and [float(fields[i]) for i in genes] == row["genome"]
         except (ValueError, IndexError):
             same = False
+        if not same and rescores is not None and key in rescores:
+            # a run with --refresh: the hall holds the mean over the draws the entry saw so far
+            try:
+                same = [float(fields[i]) for i in genes] == row["genome"] and \
+                    row["score"] in held_means(float(fields[score_at]), rescores[key])
+            except (ValueError, IndexError):
+                same = False
         if same:
             found.add(key)
     for r in rows:
@@ -93,6 +104,38 @@ def check_rows_against_evaluations(rf: RunFolder, settings: Any, rows: list[dict
             raise EvoError(f"{path}: line {r['rank'] + 1}: rank {r['rank']} (generation {r['generation']}, index "
                            f"{r['index']}, score {r['score']!r}) is not an evaluation of {rf.file('evaluations.csv')} "
                            f"(an edited score or genome?); refusing to trust it")
+
+
+def read_rescores(rf: RunFolder) -> dict[tuple[int, int], list[float]]:
+    """rescores.csv of a run with --refresh: each hall entry's scores on later draws, by
+    (generation, index) where it was first evaluated, in the order they were told."""
+    path = rf.file("rescores.csv")
+    if not rf.exists("rescores.csv"):
+        raise EvoError(f"{path}: missing; a run with --refresh records its hall of fame's scores on each new draw "
+                       f"there, and its hall cannot be checked without it")
+    table = rf.read_csv("rescores.csv")
+    if not table or table[0] != list(RESCORE_COLUMNS):
+        raise EvoError(f"{path}: line 1: not the columns evo writes ({','.join(RESCORE_COLUMNS)})")
+    out: dict[tuple[int, int], list[float]] = {}
+    for line, fields in enumerate(table[1:], start=2):
+        try:
+            _gen, _draw, g, i, score = (int(fields[0]), int(fields[1]), int(fields[2]), int(fields[3]),
+                                         float(fields[4]))
+        except (ValueError, IndexError):
+            raise EvoError(f"{path}: line {line}: not a row evo writes (generation, draw, of_generation, of_index, "
+                           f"score)") from None
+        out.setdefault((g, i), []).append(score)
+    return out
+
+
+def held_means(first: float, later: list[float]) -> set[float]:
+    """Every score the hall held for an entry: its evaluation's, then its running mean after
+    each later draw (:func:`evo.search.base.running_mean`, the hall's own arithmetic)."""
+    means, m = {first}, first
+    for n, v in enumerate(later, start=1):
+        m = running_mean(m, n, v)
+        means.add(m)
+    return means
 
 
 def check_best_toml(rf: RunFolder, settings: Any, rows: list[dict[str, Any]], config: Any) -> None:
