@@ -129,7 +129,7 @@ def test_export_refuses_an_edited_or_missing_validation_file(validated, tmp_path
     (["--generations", "3", "--validation", "1", "--validation-every", "5"],
      "--generations 3 is too small for the validation schedule (--validation-every 5): give at least 5"),
     (["--validation", "-1"], "validation must be an integer in [0, 100000], got -1"),
-    (["--validation-every", "3"], "--validation-every goes with --validation N"),
+    (["--validation-every", "3", "--validation", "0"], "--validation-every goes with validation (--validation N"),
 ])
 def test_bad_validation_settings_are_one_line_and_make_no_folder(tmp_path, capsys, args, message):
     cmd = ["evolve", "--name", "x", "--regime", "fast", "--runs-dir", str(tmp_path), "--scenario-duration", "1",
@@ -152,8 +152,30 @@ def test_a_gyro_run_validates_on_the_training_distribution_with_gyros():
     specs = validation_specs(RunSettings(name="g", scenario_set="train+gyro", validation=1))
     assert [s.label for s in specs] == [f"validation-{r}-0+gyro" for r in ("fast", "medium", "slow")]
     assert all(s.gyro == TRAIN_GYRO for s in specs)
-    assert validation_specs(RunSettings(name="off")) == []           # the default: no validation
-    assert RunSettings(name="d").digest() == RunSettings(name="d", validation=0, validation_every=5).digest()
+    assert validation_specs(RunSettings(name="off", validation=0)) == []
+    # a run made before validation existed (or with it off) keeps its digest
+    assert RunSettings(name="d", validation=0).digest() == RunSettings(name="d", validation=0,
+                                                                       validation_every=5).digest()
+
+
+@pytest.mark.parametrize("kwargs, expected", [
+    ({}, 3),                                                   # the default: on (docs/search.md "Validation")
+    ({"scenario_set": "train-noisy+gyro"}, 3),
+    ({"generations": 4}, 0),                                   # shorter than its schedule: off, not refused
+    ({"generations": 4, "validation_every": 2}, 3),
+    ({"scenario_set": "mocap"}, 0),                            # a fixed set: off
+    ({"scenario_set": "sweep"}, 0),
+    ({"validation": 0}, 0),
+    ({"validation": 5}, 5),
+])
+def test_validation_is_on_by_default_where_it_fits(kwargs, expected):
+    from evo.search.settings import RunSettings
+
+    s = RunSettings(name="v", **kwargs)
+    assert s.validation == expected
+    # settings.toml records the resolved value: a resume reads back the same settings
+    back = RunSettings.from_dict(s.to_dict(), "settings.toml")
+    assert back.validation == expected and back.digest() == s.digest()
 
 
 def test_the_api_exports_the_validation_pick_too(validated, tmp_path):
@@ -228,7 +250,7 @@ def test_a_resume_with_more_patience_goes_on_and_patience_needs_validation(patie
     assert len((run / "history.csv").read_text().splitlines()) > before
     assert (run / "evaluations.csv").read_bytes() == (full / "evaluations.csv").read_bytes()
     cmd = ["evolve", "--name", "x", "--regime", "fast", "--runs-dir", str(tmp_path), "--scenario-duration", "1",
-           "--quiet", "--validation-patience", "2"]
+           "--quiet", "--validation-patience", "2", "--validation", "0"]
     assert main(cmd) == 2
     err = capsys.readouterr().err
     assert "--validation-patience goes with --validation N" in err and len(err.strip().splitlines()) == 1

@@ -74,7 +74,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="halving: the fraction that goes on after each rung (default: 0.5)")
     p.add_argument("--validation", type=int, metavar="N",
                    help="re-score the hall of fame on N validation scenarios per regime (seeds disjoint from train "
-                        "and held-out); evo export then takes the entry best on validation (default: 0, off; "
+                        "and held-out); evo export then takes the entry best on validation (default: 3 on a train "
+                        "or train-noisy set with at least --validation-every generations, else 0; 0: off; "
                         "docs/search.md 'Validation')")
     p.add_argument("--validation-every", type=int, metavar="G",
                    help="validate the hall of fame every G generations and at the last (default: 5)")
@@ -109,8 +110,9 @@ def _new_settings(args: argparse.Namespace) -> RunSettings:
     given = {k: getattr(args, k) for k in RUN_FLAGS if getattr(args, k) is not None}
     if args.no_handset_seeds:
         given["seed_handset"] = False
-    if args.validation_every is not None and not args.validation:
-        raise EvoError("--validation-every goes with --validation N (the number of validation scenarios per regime)")
+    if args.validation_every is not None and args.validation == 0:
+        raise EvoError("--validation-every goes with validation (--validation N, N > 0: the number of validation "
+                       "scenarios per regime)")
     family = given.get("estimator", DEFAULT_FAMILY)
     params = _given_params(args)
     cls = get_strategy(given.get("strategy", DEFAULT_STRATEGY))

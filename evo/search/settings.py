@@ -42,6 +42,11 @@ ALL_REGIMES: tuple[str, ...] = ("fast", "medium", "slow")
 TRAINABLE_SETS: tuple[str, ...] = ("train", "train-noisy", "sweep", "mocap", "train-live", "logs")
 #: Sets that ignore the regime (one set for a whole run).
 REGIMELESS_SETS: tuple[str, ...] = ("sweep", "mocap", "logs")
+#: Validation scenarios per regime a run gets when it does not say (issue 28 item 2: the
+#: validation pick of the default setup was better on held-out in 6 of 10 seeds and worse in 1,
+#: p = 0.031; docs/search.md "Validation"); 0 for a run too short for the schedule or trained
+#: on a fixed set (clips, sweeps, sessions).
+DEFAULT_VALIDATION = 3
 #: Settings that change only how (and how long) a run executes; a resume may change them.
 EXECUTION: tuple[str, ...] = ("n_jobs", "backend", "scheduler", "generations", "time_budget", "stagnation",
                                "validation_patience")
@@ -93,7 +98,10 @@ class RunSettings:
     resume may change them and the stopping criteria (:data:`EXECUTION`). ``validation``
     (scenarios per regime, 0: off) and ``validation_every`` (generations) re-score the hall of
     fame on a validation set that picks what ``evo export`` takes (:mod:`evo.search.validation`;
-    off by default: it changes nothing in the search); ``validation_patience`` (a stopping
+    it changes nothing in the search). Not given (None), it is :data:`DEFAULT_VALIDATION` for a
+    run on a generated training set at least ``validation_every`` generations long, else 0
+    (issue 28: the validation pick measured better on held-out; docs/search.md "Validation");
+    the resolved value is what settings.toml records. ``validation_patience`` (a stopping
     criterion, 0: never) ends the run once that many validation points in a row found no
     better validation score. ``refresh`` (generations, 0: off) draws the training scenarios
     afresh every that many generations (:mod:`evo.search.refresh`). ``strategy_params``
@@ -117,7 +125,7 @@ class RunSettings:
     hall_of_fame: int = 10
     racing: str = "halving"
     racing_keep: float = 0.5
-    validation: int = 0
+    validation: int | None = None
     validation_every: int = 5
     validation_patience: int = 0
     refresh: int = 0
@@ -131,6 +139,11 @@ class RunSettings:
     logs_dir: str = ""
 
     def __post_init__(self) -> None:
+        if self.validation is None:  # the default: on where its schedule and its set fit the run
+            fits = (isinstance(self.generations, int) and isinstance(self.validation_every, int)
+                    and self.generations >= self.validation_every and isinstance(self.scenario_set, str)
+                    and split_set(self.scenario_set)[0] in REFRESHABLE)
+            object.__setattr__(self, "validation", DEFAULT_VALIDATION if fits else 0)
         if RUN_CONSTRAINTS["name"].error(self.name):
             raise ConfigError(f"run name {self.name!r}: use letters, digits, '_', '-' and '.', no '/'")
         if self.regime not in RUN_REGIMES:
@@ -267,5 +280,5 @@ def generation_stats(scores: Any) -> tuple[float, float, float, float]:
     return min(s), float(np.mean(s)), float(statistics.median(s)), max(s)
 
 
-__all__ = ["DIGEST_BASELINE", "ADDED_LATER", "RUN_FORMAT", "RUN_REGIMES", "ALL_REGIMES", "TRAINABLE_SETS", "EXECUTION", "RUN_CONSTRAINTS",
+__all__ = ["DEFAULT_VALIDATION", "DIGEST_BASELINE", "ADDED_LATER", "RUN_FORMAT", "RUN_REGIMES", "ALL_REGIMES", "TRAINABLE_SETS", "EXECUTION", "RUN_CONSTRAINTS",
            "RunSettings", "training_specs", "make_strategy", "generation_stats"]
