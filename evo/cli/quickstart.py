@@ -9,6 +9,11 @@ by regime becomes what evo quickstart ... recommend[s]"): the Kalman filter with
 hypothesis bank (docs/model.md "Static twins and the hypothesis bank"), whose space file it
 writes next to the run; ``--estimator climber`` tunes the thesis's hill climber instead.
 
+Its evolution runs without the default validation set (``--validation 0``): at generations 5,
+10 and 12 it would score each new hall-of-fame entry on 9 more scenarios (3 per regime), time
+a 12-generation demo does not have; the exported config is the training best, which the
+report then scores on held-out scenarios (docs/search.md "Validation").
+
 Re-running replaces only a folder quickstart made (its marker file), and only once every step
 has succeeded: the earlier folder waits beside it and is put back on any failure or Ctrl-C
 (docs/reliability.md "The rules").
@@ -180,7 +185,7 @@ def _steps(args: argparse.Namespace, out: Path) -> int:
     steps = [
         ["evolve", "--regime", "all", "--name", "run", "--runs-dir", str(out), "--generations", str(args.generations),
          "--population", str(args.population), "--scenarios-count", "1", "--scenario-duration", str(args.duration),
-         "--n-jobs", str(args.n_jobs), "--seed", str(args.seed), *family],
+         "--n-jobs", str(args.n_jobs), "--seed", str(args.seed), "--validation", "0", *family],
         ["export", str(out / "run"), "-o", str(out / "tuned.toml")],
         ["compare", str(out / "run"), "--count", "1", "--duration", str(args.duration), "--n-jobs", str(args.n_jobs),
          "-o", str(out / "report")],
