@@ -6,6 +6,7 @@ generates itself, each with one line that names the file (where there is one) an
 from __future__ import annotations
 
 import copy
+import dataclasses
 
 import pytest
 
@@ -19,6 +20,9 @@ from evo.search.base import BASE_PARAMETERS
 from evo.search.parallel import EVALUATOR_CONSTRAINTS, Evaluator
 from evo.search.registry import STRATEGIES
 from evo.search.settings import RUN_CONSTRAINTS, RunSettings
+
+#: Run settings whose default is None ("not given": validation resolves to its default) take None.
+RUN_DEFAULTS = {f.name: f.default for f in dataclasses.fields(RunSettings)}
 
 SPACE = DEFAULT_SPACE.genes
 SPECS = scenario_set("train", "fast", count=1, duration=1.0)
@@ -65,7 +69,8 @@ def test_space_files(section, key, bad):
     refuses(lambda: ClimberSpace.from_dict(data, "space.toml"), bad, "space.toml", f"[{section}]", key)
 
 
-@pytest.mark.parametrize("key, bad", cases(RUN_CONSTRAINTS))
+@pytest.mark.parametrize("key, bad", [(k, bad) for k, bad in cases(RUN_CONSTRAINTS)
+                                      if not (bad is None and RUN_DEFAULTS.get(k, 0) is None)])
 def test_run_settings(key, bad):
     refuses(lambda: RunSettings(**{"name": "x", key: bad}), bad, "name" if key == "name" else key)
 
