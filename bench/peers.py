@@ -178,10 +178,14 @@ def run_default(seed: int, t: Tracker, batch: int, top: int = 5, refresh: int = 
         return [r.score for r in ev.evaluate_on([t.space.decode(x) for x in genomes], specs, objective)]
 
     while t.left > 0:
+        if draws.new_draw(s.generation) and t.left <= len(s.hall.entries):
+            break                                  # no budget left to score the hall on the new draw
+        # niche keeps no scores across generations: the hall scored before the ask gives the
+        # run evo evolve gives (which scores it between the ask and the tell)
+        specs = draws.before(s, score_on)
         n = min(s.batch_size, t.left) if s.batch_sizes == "generation" else min(batch, t.left)
         g = s.ask(n)
         configs = [t.space.decode(x) for x in g]
-        specs = draws.before(s, score_on)
         labels, groups = [x.label for x in specs], [x.group for x in specs]
         results = race(len(configs), labels, groups, ev.spec_frames(specs), ev.score_tasks(configs, specs),
                        objective, ev.aggregate, DEFAULT_RACING, s.hall.bar)

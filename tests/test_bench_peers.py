@@ -197,3 +197,28 @@ def test_bad_input_is_one_line_and_exit_2_and_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "results.csv: line 2: not a row bench/peers.py writes" in err and len(err.strip().splitlines()) == 1
     assert (out / "results.csv").read_bytes() == before
+
+
+def test_the_refresh_and_stability_variants_of_the_default_spend_the_budget_and_judge_on_train(tmp_path):
+    """Issue 28 item 2: ``default:refresh=K`` counts its re-evaluations in the budget and is
+    judged on the training set the others had; ``default:spread=L`` trains on the stability
+    term but its judged scores are the plain objective."""
+    from evo.fitness.scenarios import scenario_set
+    from evo.search.parallel import Evaluator
+
+    peers = load_peers()
+    sets = peers.JudgeSets(validation=0, heldout_count=1, heldout_duration=1.0, mocap=False)
+    names = ["default", "default:refresh=1", "default:spread=2"]
+    rows = peers.run_all(names, ["fast"], 1, 60, 2, 1.0, 1, 6, tmp_path, log=lambda m: None, top=2, judge_sets=sets)
+    by = {r["strategy"]: r for r in rows}
+    refreshed = by["default:refresh=1"]
+    assert refreshed["evaluations"] <= 60 and refreshed["evaluations"] > len(refreshed["scores"])  # re-scores spent it
+    assert by["default"]["evaluations"] == len(by["default"]["scores"]) == 60
+    space = ClimberSpace()
+    train = scenario_set("train", "fast", count=2, duration=1.0)
+    with Evaluator(train) as ev:
+        for r in rows:
+            fresh = [x.score for x in ev.evaluate([space.decode(np.array(g)) for g in r["top"]])]
+            assert r["train"] == fresh                     # plain positions_mae on the training set itself
+    assert peers.train_score(refreshed) == refreshed["train"][0]
+    assert peers.train_score({"scores": [0.5, 0.3], "train": []}) == 0.3   # rows judged before "train"
