@@ -19,7 +19,7 @@ from evo.search.folder import RunFolder
 from evo.search.parallel import Evaluator
 from evo.search.validation import read_validation, validation_pick, validation_specs
 
-from test_search_fixture import assert_matches_fixture, evolve, killed_then_resumed, without_time
+from test_search_fixture import SPACE as FIXTURE_SPACE, assert_matches_fixture, evolve, killed_then_resumed, without_time
 
 VALIDATE = ("--validation", "2", "--validation-every", "2")
 
@@ -293,3 +293,25 @@ def test_an_old_checkpoint_without_the_patience_state_resumes(validated, tmp_pat
     rf.write_checkpoint(payload)
     assert main(["evolve", "--resume", str(run), "--quiet"]) == 0   # finished: nothing more to do
     assert (run / "validation.csv").read_bytes() == (validated / "validation.csv").read_bytes()
+
+
+def test_the_default_validation_run_resumed_with_fewer_generations_stops_and_validates(tmp_path):
+    """A run made with the default validation (every 5 generations) and resumed with fewer
+    generations stops there and validates its hall at that last generation: only a new run is
+    refused a schedule it would never reach (--generations is an execution setting)."""
+    base = ["--regime", "fast", "--strategy", "ga", "--population", "4", "--scenarios-count", "1",
+            "--scenario-duration", "2", "--space", str(FIXTURE_SPACE), "--runs-dir", str(tmp_path), "--quiet",
+            "--n-jobs", "1"]
+    import os
+    import subprocess
+    import sys
+
+    # killed after generation 2 of 8 (validation on by default: 3 per regime, every 5)
+    proc = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--name", "d", "--generations", "8", *base],
+                          env={**os.environ, "EVO_KILL_AT": "after-checkpoint:2"}, capture_output=True)
+    assert proc.returncode == -9, proc.stderr.decode()
+    run = tmp_path / "d"
+    assert RunFolder(run).settings().validation == 3
+    assert main(["evolve", "--resume", str(run), "--generations", "3", "--quiet"]) == 0
+    rows = read_validation(RunFolder(run), RunFolder(run).settings().space.genes)
+    assert rows and {r["generation"] for r in rows} <= {1, 2, 3}      # the hall at generation 3, validated

@@ -30,7 +30,7 @@ from evo.search.operators.termination import any_of
 from evo.search.parallel import Evaluator
 from evo.search.racing import race
 from evo.search.refresh import Draws
-from evo.search.settings import RunSettings, make_strategy, training_specs
+from evo.search.settings import RunSettings, check_schedule, make_strategy, training_specs
 from evo.search.validation import Validation, check_disjoint, validation_specs
 
 
@@ -50,6 +50,7 @@ def _groups(settings: RunSettings) -> list[str]:
 def create_run(settings: RunSettings, runs_dir: Path | str) -> Path:
     """Make ``runs_dir/NAME`` with its settings and CSV headers; refuses an existing name."""
     make_strategy(settings)  # every parameter checked before anything is made
+    check_schedule(settings)  # a validation schedule the run would never reach: refused
     check_disjoint(settings)  # a validation set sharing a seed with train or held-out: refused
     groups = _groups(settings)
     runs = Path(runs_dir)

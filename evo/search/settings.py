@@ -159,10 +159,6 @@ class RunSettings:
         check_bound(self.race, Objective.parse(self.objective))
         if split_set(self.scenario_set)[0] not in ("mocap", "logs"):  # their clips and sessions set the length
             check_frames(self.scenario_duration, self.dt, "scenario_duration", ConfigError)
-        if self.validation and self.generations < self.validation_every:
-            raise ConfigError(f"--generations {self.generations} is too small for the validation schedule "
-                              f"(--validation-every {self.validation_every}): give at least {self.validation_every} "
-                              f"generations, or a smaller --validation-every")
         if self.refresh and split_set(self.scenario_set)[0] not in REFRESHABLE:
             raise ConfigError(f"--refresh {self.refresh}: the {self.scenario_set!r} set is fixed (clips, sweeps or "
                               f"sessions); only {' and '.join(REFRESHABLE)} are drawn afresh")
@@ -252,6 +248,16 @@ class RunSettings:
             raise type(exc)(f"{source}: {exc}") from None
 
 
+def check_schedule(settings: RunSettings) -> None:
+    """A new run with validation must reach its first validation point (one error, with the
+    minimum). Only a new run: a resume may stop a run earlier (``--generations`` is an
+    execution setting), and validation then scores the hall at the last generation."""
+    if settings.validation and settings.generations < settings.validation_every:
+        raise ConfigError(f"--generations {settings.generations} is too small for the validation schedule "
+                          f"(--validation-every {settings.validation_every}): give at least "
+                          f"{settings.validation_every} generations, or a smaller --validation-every")
+
+
 def training_specs(settings: RunSettings) -> list[ScenarioSpec]:
     """The scenarios a run trains on: the named set of each of its regimes."""
     specs: list[ScenarioSpec] = []
@@ -281,4 +287,4 @@ def generation_stats(scores: Any) -> tuple[float, float, float, float]:
 
 
 __all__ = ["DEFAULT_VALIDATION", "DIGEST_BASELINE", "ADDED_LATER", "RUN_FORMAT", "RUN_REGIMES", "ALL_REGIMES", "TRAINABLE_SETS", "EXECUTION", "RUN_CONSTRAINTS",
-           "RunSettings", "training_specs", "make_strategy", "generation_stats"]
+           "RunSettings", "check_schedule", "training_specs", "make_strategy", "generation_stats"]
