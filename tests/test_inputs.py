@@ -431,12 +431,18 @@ def _resign(folder: Path, edit) -> None:
     (lambda p: p["strategy"]["hall"][0].__setitem__(1, "x"), "the genome must be a list of numbers"),
 ])
 def test_a_resigned_checkpoint_body_is_still_checked(run_copy, capsys, edit, message):
-    _resign(run_copy, edit)
-    before = snapshot(run_copy)
-    assert main(["evolve", "--resume", str(run_copy), "--generations", "3", "--quiet"]) == 2
+    assert_resigned_resume_refused(run_copy, edit, message, capsys, generations=3)
+
+
+def assert_resigned_resume_refused(folder: Path, edit, message: str, capsys, generations: int) -> None:
+    """``edit`` the checkpoint's body and sign it again: ``--resume`` is refused with one line
+    naming checkpoint.json and ``message``, and no file of the folder changes."""
+    _resign(folder, edit)
+    before = snapshot(folder)
+    assert main(["evolve", "--resume", str(folder), "--generations", str(generations), "--quiet"]) == 2
     line = one_error_line(capsys, "evolve")
-    assert f"{run_copy / 'checkpoint.json'}: " in line and message in line, line
-    assert snapshot(run_copy) == before
+    assert f"{folder / 'checkpoint.json'}: " in line and message in line, line
+    assert snapshot(folder) == before
 
 
 def test_an_unedited_resigned_checkpoint_passes_the_checks(run_copy):

@@ -180,7 +180,7 @@ def test_sigkill_at_a_new_draw_then_resume_writes_the_same_run(refreshed, tmp_pa
 
 
 def test_a_checkpoint_with_bad_draw_counts_is_refused(refreshed, tmp_path, capsys):
-    from test_inputs import _resign, one_error_line, snapshot
+    from test_inputs import assert_resigned_resume_refused
 
     for edit, message in [(lambda p: p["strategy"]["hall_draws"].pop(), "one count per hall entry"),
                           (lambda p: p["strategy"]["hall_draws"].__setitem__(0, 0), "hall_draws[0] must be"),
@@ -188,12 +188,7 @@ def test_a_checkpoint_with_bad_draw_counts_is_refused(refreshed, tmp_path, capsy
         folder = tmp_path / "r"
         shutil.rmtree(folder, ignore_errors=True)
         shutil.copytree(refreshed, folder)
-        _resign(folder, edit)
-        before = snapshot(folder)
-        assert main(["evolve", "--resume", str(folder), "--generations", "6", "--quiet"]) == 2
-        line = one_error_line(capsys, "evolve")
-        assert f"{folder / 'checkpoint.json'}: " in line and message in line, line
-        assert snapshot(folder) == before
+        assert_resigned_resume_refused(folder, edit, message, capsys, generations=6)
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -7,9 +7,10 @@ draw 0 is the run's training set, draw d >= 1 the same set (regimes, count, dura
 gyros) with fresh seeds (:func:`evo.fitness.scenarios.redrawn`). The fitness is then noisy
 from one draw to the next, and is handled as such: at the first generation of each new draw,
 before its candidates are told, :meth:`evo.search.base.Strategy.refresh` scores the hall of
-fame again on the new draw (each score a row of ``rescores.csv``) (each entry's score becomes its mean over the draws it has seen,
-so an entry that was lucky on one draw sinks) and whatever the strategy carries over with a
-score (the GA's elites). ``evo export`` takes the hall's best by that mean.
+fame again on the new draw, each score a row of ``rescores.csv`` (each entry's score becomes
+its mean over the draws it has seen, so an entry that was lucky on one draw sinks), and
+whatever the strategy carries over with a score (the GA's elites). ``evo export`` takes the
+hall's best by that mean.
 
 Everything here is a pure function of the settings and the generation number, so a run is
 the same for any ``n_jobs`` and backend and after a resume (the strategy's state, with each
