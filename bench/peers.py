@@ -80,7 +80,7 @@ from evo.atomic import atomic_path, atomic_write_text
 from evo.estimator.climber.space import ClimberSpace
 from evo.fitness.scenarios import scenario_set
 from evo.search.parallel import Evaluator
-from evo.search.racing import Racing, race
+from evo.search.racing import Racing
 from evo.search.refresh import Draws
 from evo.search.registry import DEFAULT_STRATEGY, STRATEGIES
 
@@ -185,10 +185,7 @@ def run_default(seed: int, t: Tracker, batch: int, top: int = 5, refresh: int = 
         specs = draws.before(s, score_on)
         n = min(s.batch_size, t.left) if s.batch_sizes == "generation" else min(batch, t.left)
         g = s.ask(n)
-        configs = [t.space.decode(x) for x in g]
-        labels, groups = [x.label for x in specs], [x.group for x in specs]
-        results = race(len(configs), labels, groups, ev.spec_frames(specs), ev.score_tasks(configs, specs),
-                       objective, ev.aggregate, DEFAULT_RACING, s.hall.bar)
+        results = ev.race([t.space.decode(x) for x in g], specs, DEFAULT_RACING, s.hall.bar, objective)
         keys, complete = [r.score for r in results], [r.complete for r in results]
         s.tell(g, keys, complete)
         t.record(g, [k if c else math.inf for k, c in zip(keys, complete)])

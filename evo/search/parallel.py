@@ -32,6 +32,7 @@ Results come back in submission order on every backend (``return_as="list"``).
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import threading
 import time
@@ -42,6 +43,7 @@ from evo.schema import Interval, OneOf, check_fields
 from evo.estimator.registry import estimate
 from evo.fitness.fitness import AGGREGATE, FitnessResult, Objective, ScenarioSums, scenario_sums, score
 from evo.fitness.scenario import Scenario
+from evo.search.racing import Racing, race
 
 BACKENDS: tuple[str, ...] = ("loky", "multiprocessing", "threading", "dask")
 EVALUATOR_CONSTRAINTS = {"aggregate": AGGREGATE, "backend": OneOf(BACKENDS),
@@ -273,6 +275,16 @@ class Evaluator:
         def run(tasks: list[tuple[int, list[int]]]) -> list[list[ScenarioSums]]:
             return self._run(sums_one, [(configs[i], tuple(specs[k] for k in ks), aligned) for i, ks in tasks])
         return run
+
+    def race(self, configs: Sequence[Any], specs: Sequence[Any], racing: Racing, bar: float = math.inf,
+             objective: Objective | None = None) -> list[FitnessResult]:
+        """The results of ``configs`` over ``specs`` raced a rung at a time under ``racing``
+        (:func:`evo.search.racing.race`), with this evaluator's aggregate and workers and its
+        objective, or ``objective``; ``bar``: the bound rule's threshold."""
+        specs = tuple(specs)
+        return race(len(configs), [s.label for s in specs], [s.group for s in specs], self.spec_frames(specs),
+                    self.score_tasks(configs, specs), self.objective if objective is None else objective,
+                    self.aggregate, racing, bar)
 
     def spec_frames(self, specs: Sequence[Any] | None = None) -> list[int]:
         """Each scenario's number of frames (simulated here, once: milliseconds each)."""

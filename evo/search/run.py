@@ -28,7 +28,6 @@ from evo.search.folder import FILES, HISTORY_COLUMNS, RESCORE_COLUMNS, RunFolder
 from evo.search.loop import Callback, RunLoop
 from evo.search.operators.termination import any_of
 from evo.search.parallel import Evaluator
-from evo.search.racing import race
 from evo.search.refresh import Draws
 from evo.search.settings import RunSettings, check_schedule, make_strategy, training_specs
 from evo.search.validation import Validation, check_disjoint, validation_specs
@@ -165,7 +164,6 @@ def build_loop(rf: RunFolder, settings: RunSettings, progress: bool = False,
         callbacks.append(OnGeneration(on_generation))
 
     racing = settings.race
-    frames: dict[int, list[int]] = {}
 
     def score_on(genomes: list, specs: list) -> list[float]:
         return [r.score for r in evaluator.evaluate_on([codec.decode(g) for g in genomes], specs)]
@@ -175,13 +173,7 @@ def build_loop(rf: RunFolder, settings: RunSettings, progress: bool = False,
         specs = draws.before(strategy, score_on)  # a new draw: the hall (and elites) scored on it first
         if not racing.on:
             return evaluator.evaluate_on(configs, specs)
-        draw = draws.draw(strategy.generation)
-        if draw not in frames:
-            frames.clear()
-            frames[draw] = evaluator.spec_frames(specs)
-        return race(len(configs), [s.label for s in specs], [s.group for s in specs], frames[draw],
-                    evaluator.score_tasks(configs, specs),
-                    evaluator.objective, evaluator.aggregate, racing, strategy.hall.bar)
+        return evaluator.race(configs, specs, racing, strategy.hall.bar)
 
     termination = any_of(settings.generations, settings.time_budget or None, settings.stagnation or None)
     return RunLoop(strategy, evaluate, termination, callbacks, track_hall=bool(settings.refresh)), evaluator
