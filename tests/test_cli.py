@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ast
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -89,6 +91,44 @@ def test_the_quickstarts_compile_step_compiles_the_bank_loop_its_evolution_runs(
     for genome in [*space.seeds(), space.genes.from_unit(np.full(space.genes.dim, 0.9))]:  # a seed, a far corner
         api.estimate(space.decode(genome), api.simulate("fast", duration=3.0, seed=5))
     assert list(bank.run_bank.signatures) == typed
+
+
+TAIL_PROBE = """
+from numba.core import event
+compiled = []
+class Seen(event.Listener):
+    def on_start(self, ev):
+        f = ev.data["dispatcher"].py_func
+        if f.__module__.startswith("evo."):  # numba's own overloads compile in every process
+            compiled.append(f.__qualname__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Seen())
+from evo.cli.quickstart import _compile_part
+from evo.estimator.kalman import bank, selfcal
+_compile_part(PART)
+print(sorted(set(compiled)))
+"""
+
+
+@pytest.mark.slow
+def test_the_bank_compile_finds_the_tail_in_the_cache(tmp_path):
+    """With numba's cache empty, a process that compiled the tail (compile_tail) leaves the
+    bank's compile nothing of it to compile: the types match the ones run_bank calls them with,
+    or the quickstart's split compile saves nothing (about 50 s)."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+
+    def compiled(part):
+        proc = subprocess.run([sys.executable, "-c", TAIL_PROBE.replace("PART", repr(part))], env=env,
+                              capture_output=True, text=True, cwd=ROOT)
+        assert proc.returncode == 0, proc.stderr
+        return set(ast.literal_eval(proc.stdout.strip().splitlines()[-1]))
+
+    tail = compiled("tail")
+    assert {"static_solve", "_solve", "solve_axes", "to_z", "readings"} <= tail
+    in_bank = compiled("bank")
+    assert "run_bank" in in_bank and "observe" in in_bank  # compiled afresh: not in the cache
+    assert not tail & in_bank, tail & in_bank
 
 
 def test_quickstart_evolves_exports_and_reports(tmp_path, capsys):

@@ -148,26 +148,48 @@ def plan(args: argparse.Namespace, out: Path) -> str:
 
 
 def _compile_part(part: str) -> None:
-    """Compile one of the estimator's kernels (or load it from numba's cache) on a 3-s stream:
-    ``"bank"`` the Kalman bank's loop (started in the calibration pose, so that the climber is
-    not needed), ``"climber"`` the climber's, which the bank's start runs."""
+    """Compile one of the estimator's kernels (or load it from numba's cache): ``"bank"`` the
+    Kalman bank's loop on a 3-s stream (started in the calibration pose, so that the climber
+    is not needed), ``"climber"`` the climber's, which the bank's start runs, and ``"tail"``
+    the two bank kernels the bank's own compile reaches last (its fits' ``observe`` and the
+    twin search's ``static_solve``), with the types the bank calls them with."""
     from dataclasses import replace
 
     from evo import api
     from evo.estimator.kalman.space import KalmanSpace
 
+    if part == "tail":
+        from evo.estimator.kalman.bank import compile_tail
+
+        compile_tail()
+        return
     config = replace(KalmanSpace(bank=True).base, start="calibration") if part == "bank" else \
         api.load_config("climber")
     api.estimate(config, api.simulate("slow", duration=3.0, seed=0))  # past the calibration pose
 
 
+#: Which worker compiles what. The bank's loop takes 45 s alone and the climber's 23 s (machine
+#: C, idle); the bank's tail in the second worker first (19 s) is in numba's cache before the
+#: bank's compile reaches it, which then takes 33 s: the step went from 47-48 s to 42-43 s
+#: (docs/benchmarks.md "Quickstart").
+COMPILE_PLAN = (("bank",), ("tail", "climber"))
+
+
+def _compile_parts(parts: tuple[str, ...]) -> None:
+    for part in parts:
+        _compile_part(part)
+
+
 def compile_estimators(n_jobs: int) -> None:
-    """Compile the kernels the Kalman bank's evolution runs, one per worker at the same time:
-    a first run compiles them in about half the time each worker would take compiling all of
-    them in turn (the workers are joblib's reusable loky ones, which the evolution then uses)."""
+    """Compile the kernels the Kalman bank's evolution runs, split over the workers
+    (:data:`COMPILE_PLAN`; one worker compiles all in turn): a first run compiles them in
+    about 60 % of the time one worker would take (42 s against 68 s on machine C; the workers
+    are joblib's reusable loky ones, which the evolution then uses)."""
     from joblib import Parallel, delayed
 
-    Parallel(n_jobs=max(1, min(n_jobs, 2)), backend="loky")(delayed(_compile_part)(p) for p in ("bank", "climber"))
+    jobs = max(1, min(n_jobs, 2))
+    plan = COMPILE_PLAN if jobs == 2 else (tuple(p for parts in COMPILE_PLAN[::-1] for p in parts),)
+    Parallel(n_jobs=jobs, backend="loky")(delayed(_compile_parts)(parts) for parts in plan)
 
 
 def _steps(args: argparse.Namespace, out: Path) -> int:

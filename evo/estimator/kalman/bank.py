@@ -120,6 +120,21 @@ def static_solve(target, a, lower, upper, arm, iterations):
     return np.sqrt(cost)
 
 
+def compile_tail() -> None:
+    """Compile (or load from numba's cache) kernels a first compile of :func:`run_bank` reaches
+    late, with the types it calls them with: the twin search's :func:`static_solve` and the
+    linear solves of the fits' ``selfcal.observe``. Another process can do this while one
+    compiles the bank, which then finds them in the cache (``evo quickstart``'s first run,
+    issue 25; tests/test_quickstart.py checks the types)."""
+    import numba
+
+    a1, a2 = (numba.types.Array(numba.float64, d, "C") for d in (1, 2))
+    static_solve.compile((a2, a1, a1, a1, a1, numba.int64))
+    selfcal._solve.compile((a2, a1, a1))
+    selfcal.solve_axes.compile((a2, numba.float64, a1))
+    selfcal.to_z.compile((a1, a2))
+
+
 def static_readings(angles: np.ndarray, arm: np.ndarray) -> np.ndarray:
     """``O_nᵀ g`` (3, 3) of a left arm at rest with these angles."""
     out = np.zeros((3, 3))
