@@ -1,8 +1,8 @@
 """``evo quickstart``: the main job in miniature, on built-in defaults — a short evolution
 across regimes, the tuned config exported, and the compare report (thesis: "Finding optimal
 algorithm settings"; SPEC §6). It chains ``evo evolve``, ``evo export`` and ``evo compare``
-with small sizes, so it finishes in about 50-95 s on 2 idle cores, by machine (the first run also
-compiles: 115-185 s).
+with small sizes, so it finishes in about 47-95 s on 2 idle cores, by machine (the first run also
+compiles: 88 s on the faster machine, 185 s on the slower one before the split compile).
 
 The family it tunes is the one that wins on the held-out sets (issue 11: "the better family
 by regime becomes what evo quickstart ... recommend[s]"): the Kalman filter with its
@@ -35,9 +35,10 @@ MARKER = ".evo-quickstart"
 #: Measured wall seconds of the default quickstart on two idle cores (docs/benchmarks.md
 #: "Quickstart"), as (fastest, slowest) of the machines it was timed on: its steps with the
 #: compiled code cached, and what a first run adds to compile (2026-12-22: the kalman
-#: quickstart 52 and 95 s cached, 114 and 185 s with numba's cache empty).
-MEASURED_S = {"kalman": (52.0, 95.0), "climber": (26.0, 47.0)}
-COMPILE_S = {"kalman": (62.0, 90.0), "climber": (35.0, 35.0)}
+#: quickstart 47 and 95 s cached, 88 and 185 s with numba's cache empty).
+MEASURED_S = {"kalman": (47.0, 95.0), "climber": (26.0, 47.0)}
+#: (The kalman compile: 41 s on C with the split compile of 311c330, 90 s on B before it.)
+COMPILE_S = {"kalman": (41.0, 90.0), "climber": (35.0, 35.0)}
 #: The defaults those were measured with: the expected time scales with their product.
 DEFAULT_SIZE = 12 * 12 * 20.0
 #: The search space of the default family: the kalman deviations on the hypothesis bank.
