@@ -439,12 +439,16 @@ def train_score(r: dict) -> float:
 def heldout_summary(rows: list[dict], strategies: list[str], regimes: list[str], reference: str) -> list[list]:
     """Rows of (regime, strategy, runs, train mean, held-out mean, median, q1, q3, p vs
     reference on held-out, better, mocap mean, validation pick's held-out mean and mocap mean,
-    best held-out of the top configs in hindsight) of the runs whose top configs were judged."""
+    best held-out of the top configs in hindsight, then the reference's *export* against this
+    rank 1: the seeds it is better on, worse on, and the Wilcoxon p) of the runs whose top
+    configs were judged. The export is the validation pick, what ``evo export`` takes from a
+    validated run; against the reference itself it is compared with its own rank 1."""
     table = []
     for regime in regimes:
         judged = {n: {int(r["seed"]): r for r in rows if r["strategy"] == n and r["regime"] == regime and r.get("heldout")}
                   for n in strategies}
         held = {n: {s: r["heldout"][0] for s, r in by.items()} for n, by in judged.items()}
+        export = {s: r["heldout"][pick(r)] for s, r in judged.get(reference, {}).items()}
         for n in strategies:
             by = judged[n]
             if not by:
@@ -459,8 +463,18 @@ def heldout_summary(rows: list[dict], strategies: list[str], regimes: list[str],
                           mean([r["mocap"][0] for r in rs if r.get("mocap")]),
                           mean([r["heldout"][pick(r)] for r in rs]),
                           mean([r["mocap"][pick(r)] for r in rs if r.get("mocap")]),
-                          mean([min(r["heldout"]) for r in rs])])
+                          mean([min(r["heldout"]) for r in rs]),
+                          *export_against(export, held[n])])
     return table
+
+
+def export_against(export: dict, other: dict) -> tuple[int, int, float]:
+    """On the seeds both ran: how many the export is better on, worse on, and the Wilcoxon p
+    (NaN when they share no seed or never differ)."""
+    common = sorted(set(export) & set(other))
+    d = np.array([export[s] - other[s] for s in common])
+    p, _ = paired_by_seed(export, other, "export", "other")
+    return int((d < 0).sum()), int((d > 0).sum()), p
 
 
 def plot(rows: list[dict], strategies: list[str], regime: str, path: Path) -> None:
@@ -578,12 +592,15 @@ def main(argv: list[str] | None = None) -> int:
               f"heldout/<regime> ({args.heldout_count} per arm variant x 3 x {args.heldout_duration:g} s) and the "
               f"mocap clips; 'val pick': the top-{args.top} config best on validation ({args.validation} x "
               f"{args.duration:g} s); 'oracle': the best held-out of the top {args.top}; Wilcoxon of "
-              f"{args.reference} against each on held-out")
+              f"{args.reference} against each on held-out; the last two columns: {args.reference}'s export (its "
+              f"val pick) against each one's rank 1, paired by seed")
         fmt = lambda x: "" if isinstance(x, float) and math.isnan(x) else f"{x:.4f}"  # noqa: E731
         print(tabulate([[*r[:3], *(fmt(x) for x in r[3:8]), "" if math.isnan(r[8]) else f"{r[8]:.3g}", r[9],
-                         *(fmt(x) for x in r[10:])] for r in held],
+                         *(fmt(x) for x in r[10:14]), f"{r[14]} ({r[15]} worse)",
+                         "" if math.isnan(r[16]) else f"{r[16]:.3g}"] for r in held],
                        headers=["regime", "strategy", "runs", "train", "held-out", "median", "q1", "q3", "p", "better",
-                                "mocap", "val pick held-out", "val pick mocap", "oracle held-out"],
+                                "mocap", "val pick held-out", "val pick mocap", "oracle held-out",
+                                f"{args.reference} export ahead in", "p (export)"],
                        tablefmt="github"))
     if args.out.is_dir():
         for regime in regimes:

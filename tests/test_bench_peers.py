@@ -86,6 +86,9 @@ def test_validation_pick_and_heldout_table():
     assert d[11] == pytest.approx(0.3025) and d[12] == pytest.approx(0.1)    # the validation pick's
     assert t[8] == pytest.approx(2 / 64) and t[9] == "default"               # default better on all 6 seeds
     assert d[13] == pytest.approx(0.3025)                                    # the oracle: best of the top
+    # the default's export (its validation pick, 0.30x) against each one's rank 1, by seed
+    assert t[14:16] == [6, 0] and t[16] == pytest.approx(2 / 64)
+    assert d[14:16] == [6, 0] and d[16] == pytest.approx(2 / 64)              # against its own rank 1 (0.40)
 
 
 def test_a_seeded_peer_repeats_itself():
