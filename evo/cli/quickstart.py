@@ -152,8 +152,8 @@ def _compile_part(part: str) -> None:
     """Compile one of the estimator's kernels (or load it from numba's cache): ``"bank"`` the
     Kalman bank's loop on a 3-s stream (started in the calibration pose, so that the climber
     is not needed), ``"climber"`` the climber's, which the bank's start runs, and ``"tail"``
-    the two bank kernels the bank's own compile reaches last (its fits' ``observe`` and the
-    twin search's ``static_solve``), with the types the bank calls them with."""
+    kernels the bank's own compile reaches late (:func:`~evo.estimator.kalman.bank.compile_tail`),
+    with the types the bank calls them with."""
     from dataclasses import replace
 
     from evo import api
@@ -189,7 +189,8 @@ def compile_estimators(n_jobs: int) -> None:
     from joblib import Parallel, delayed
 
     jobs = max(1, min(n_jobs, 2))
-    plan = COMPILE_PLAN if jobs == 2 else (tuple(p for parts in COMPILE_PLAN[::-1] for p in parts),)
+    # one worker: the tail would only be compiled twice over (19 s to save 12)
+    plan = COMPILE_PLAN if jobs == 2 else (("bank", "climber"),)
     Parallel(n_jobs=jobs, backend="loky")(delayed(_compile_parts)(parts) for parts in plan)
 
 

@@ -125,7 +125,7 @@ def compile_tail() -> None:
     late, with the types it calls them with: the twin search's :func:`static_solve` and the
     linear solves of the fits' ``selfcal.observe``. Another process can do this while one
     compiles the bank, which then finds them in the cache (``evo quickstart``'s first run,
-    issue 25; tests/test_quickstart.py checks the types)."""
+    issue 25; a slow test in tests/test_cli.py checks the types)."""
     import numba
 
     a1, a2 = (numba.types.Array(numba.float64, d, "C") for d in (1, 2))
