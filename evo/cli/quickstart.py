@@ -2,7 +2,8 @@
 across regimes, the tuned config exported, and the compare report (thesis: "Finding optimal
 algorithm settings"; SPEC §6). It chains ``evo evolve``, ``evo export`` and ``evo compare``
 with small sizes, so it finishes in about 47-95 s on 2 idle cores, by machine (the first run also
-compiles: 88 s on the faster machine, 185 s on the slower one before the split compile).
+compiles: 88-113 s on the faster machine, by the hour, 185 s on the slower one before the split
+compile).
 
 The family it tunes is the one that wins on the held-out sets (issue 11: "the better family
 by regime becomes what evo quickstart ... recommend[s]"): the Kalman filter with its
@@ -35,7 +36,7 @@ MARKER = ".evo-quickstart"
 #: Measured wall seconds of the default quickstart on two idle cores (docs/benchmarks.md
 #: "Quickstart"), as (fastest, slowest) of the machines it was timed on: its steps with the
 #: compiled code cached, and what a first run adds to compile (2026-12-22: the kalman
-#: quickstart 47 and 95 s cached, 88 and 185 s with numba's cache empty).
+#: quickstart 47-52 and 95 s cached, 88-113 and 185 s with numba's cache empty).
 MEASURED_S = {"kalman": (47.0, 95.0), "climber": (26.0, 47.0)}
 #: (The kalman compile: 41 s on C with the split compile of 311c330, 90 s on B before it.)
 COMPILE_S = {"kalman": (41.0, 90.0), "climber": (35.0, 35.0)}
