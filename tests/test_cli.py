@@ -105,7 +105,6 @@ class Seen(event.Listener):
         pass
 event.register("numba:compile", Seen())
 from evo.cli.quickstart import _compile_part
-from evo.estimator.kalman import bank, selfcal
 _compile_part(PART)
 print(sorted(set(compiled)))
 """

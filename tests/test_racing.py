@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -27,7 +26,7 @@ from evo.search.parallel import Evaluator
 from evo.search.racing import Racing, lower_bound, race, rungs
 from evo.search.run import create_run, run_search
 from evo.search.settings import RunSettings
-from test_search_fixture import without_time  # tests/ is on the path (conftest)
+from test_search_fixture import killed_at, without_time  # tests/ is on the path (conftest)
 
 SPACE = default_space("climber")
 
@@ -197,9 +196,7 @@ def assert_resumes_byte_identically(tmp_path: Path, evolve_args, name: str, poin
     """``evo evolve`` of ``evolve_args(runs, name)`` killed (SIGKILL) at ``point`` of generation
     2, then resumed, writes the bytes of an uninterrupted run (the history but its times)."""
     assert main(evolve_args(tmp_path / "ref", name)) == 0
-    cmd = [sys.executable, "-m", "evo.cli", *evolve_args(tmp_path, name)]
-    proc = subprocess.run(cmd, env={**os.environ, "EVO_KILL_AT": f"{point}:2"}, capture_output=True)
-    assert proc.returncode == -9, proc.stderr.decode()
+    killed_at(evolve_args(tmp_path, name), f"{point}:2")
     res = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--resume", str(tmp_path / name), "--quiet"],
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr

@@ -37,16 +37,22 @@ def evolve(runs: Path, name: str, *extra: str, generations: str | None = None) -
     return ["evolve", "--name", name, *args, "--space", str(SPACE), "--runs-dir", str(runs), "--quiet", *extra]
 
 
+def killed_at(argv: list[str], point: str) -> None:
+    """``evo *argv`` in its own process, SIGKILLed at ``point`` (``after-hall:2``, ...) by the
+    fault hook (evo/search/faults.py); it must have died there."""
+    import os
+
+    proc = subprocess.run([sys.executable, "-m", "evo.cli", *argv], env={**os.environ, "EVO_KILL_AT": point},
+                          capture_output=True)
+    assert proc.returncode == -9, proc.stderr.decode()
+
+
 def killed_then_resumed(runs: Path, name: str, point: str, *extra: str, quiet: bool = True
                         ) -> subprocess.CompletedProcess:
     """``evo evolve`` of the fixture run ``name`` (with ``extra``) SIGKILLed at ``point``
-    (``after-hall:2``, ...) in its own process, then ``evolve --resume`` of its folder, which
-    must succeed; the resume's completed process."""
-    import os
-
-    cmd = [sys.executable, "-m", "evo.cli", *evolve(runs, name, *extra)]
-    proc = subprocess.run(cmd, env={**os.environ, "EVO_KILL_AT": point}, capture_output=True)
-    assert proc.returncode == -9, proc.stderr.decode()
+    (:func:`killed_at`), then ``evolve --resume`` of its folder, which must succeed; the
+    resume's completed process."""
+    killed_at(evolve(runs, name, *extra), point)
     res = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--resume", str(runs / name),
                           *(["--quiet"] if quiet else [])], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr

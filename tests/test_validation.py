@@ -19,7 +19,8 @@ from evo.search.folder import RunFolder
 from evo.search.parallel import Evaluator
 from evo.search.validation import read_validation, validation_pick, validation_specs
 
-from test_search_fixture import SPACE as FIXTURE_SPACE, assert_matches_fixture, evolve, killed_then_resumed, without_time
+from test_search_fixture import (SPACE as FIXTURE_SPACE, assert_matches_fixture, evolve, killed_at, killed_then_resumed,
+                                 without_time)
 
 VALIDATE = ("--validation", "2", "--validation-every", "2")
 
@@ -302,14 +303,8 @@ def test_the_default_validation_run_resumed_with_fewer_generations_stops_and_val
     base = ["--regime", "fast", "--strategy", "ga", "--population", "4", "--scenarios-count", "1",
             "--scenario-duration", "2", "--space", str(FIXTURE_SPACE), "--runs-dir", str(tmp_path), "--quiet",
             "--n-jobs", "1"]
-    import os
-    import subprocess
-    import sys
-
     # killed after generation 2 of 8 (validation on by default: 3 per regime, every 5)
-    proc = subprocess.run([sys.executable, "-m", "evo.cli", "evolve", "--name", "d", "--generations", "8", *base],
-                          env={**os.environ, "EVO_KILL_AT": "after-checkpoint:2"}, capture_output=True)
-    assert proc.returncode == -9, proc.stderr.decode()
+    killed_at(["evolve", "--name", "d", "--generations", "8", *base], "after-checkpoint:2")
     run = tmp_path / "d"
     assert RunFolder(run).settings().validation == 3
     assert main(["evolve", "--resume", str(run), "--generations", "3", "--quiet"]) == 0
